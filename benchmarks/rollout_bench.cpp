@@ -134,6 +134,10 @@ BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh, ControllerKind::astsmc, SimdTarge
 BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_spread, ControllerKind::smc, SimdTarget::avx2, 0.3);
 BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread, ControllerKind::stsmc, SimdTarget::avx2, 0.3);
 BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_spread, ControllerKind::astsmc, SimdTarget::avx2, 0.3);
+BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_avx512, ControllerKind::smc, SimdTarget::avx512, 0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_avx512, ControllerKind::stsmc, SimdTarget::avx512, 0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_avx512, ControllerKind::astsmc, SimdTarget::avx512, 0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread_avx512, ControllerKind::stsmc, SimdTarget::avx512, 0.3);
 BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_generic, ControllerKind::smc, SimdTarget::generic, 0.0);
 BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_generic, ControllerKind::stsmc, SimdTarget::generic, 0.0);
 BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_generic, ControllerKind::astsmc, SimdTarget::generic, 0.0);

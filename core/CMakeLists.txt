@@ -20,6 +20,9 @@ target_link_libraries(tuner_core
 # (SPEC §8; -ffp-contract=off applies as everywhere). Its own namespace keeps its inline code
 # apart from the baseline copy (core/lanes.hpp).
 include(CheckCXXCompilerFlag)
+# AVX-512 kernel width: 16 lanes, two zmm registers per value, keep two independent chains in
+# flight (measured on this Xeon: 8 lanes 94 M particle-steps/s for stsmc, 16 lanes 128 M/s).
+set(TUNER_AVX512_WIDTH 16 CACHE STRING "lanes per AVX-512 kernel call (8 or 16)")
 check_cxx_compiler_flag(-mavx2 TUNER_COMPILER_HAS_MAVX2)
 if(TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   add_library(tuner_core_avx2 OBJECT batch_kernel.cpp)
@@ -28,4 +31,18 @@ if(TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|a
   target_compile_definitions(tuner_core_avx2 PRIVATE PENDULUM_SIMD_TARGET=avx2)
   target_sources(tuner_core PRIVATE $<TARGET_OBJECTS:tuner_core_avx2>)
   target_compile_definitions(tuner_core PRIVATE PENDULUM_HAVE_AVX2_KERNEL=1)
+endif()
+
+# And for AVX-512 (F + DQ), where one register holds a whole 8-lane pack. -mavx512f lets the
+# compiler use FMA instructions, but -ffp-contract=off keeps it from fusing a*b+c, and the code
+# calls no fma(); the bit-identity tests (tests/test_batch_rollout.cpp) run every target the CPU has.
+check_cxx_compiler_flag("-mavx512f -mavx512dq" TUNER_COMPILER_HAS_MAVX512)
+if(TUNER_COMPILER_HAS_MAVX512 AND TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  add_library(tuner_core_avx512 OBJECT batch_kernel.cpp)
+  target_include_directories(tuner_core_avx512 PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(tuner_core_avx512 PRIVATE -mavx512f -mavx512dq)
+  target_compile_definitions(tuner_core_avx512 PRIVATE PENDULUM_SIMD_TARGET=avx512
+    PENDULUM_BATCH_WIDTH=${TUNER_AVX512_WIDTH})
+  target_sources(tuner_core PRIVATE $<TARGET_OBJECTS:tuner_core_avx512>)
+  target_compile_definitions(tuner_core PRIVATE PENDULUM_HAVE_AVX512_KERNEL=1)
 endif()

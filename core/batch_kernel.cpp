@@ -16,7 +16,10 @@ namespace {
 // leave the pipelines waiting on latency; measured on AVX2, eight are ~1.5x faster per lane than
 // four, twelve ~5% faster than eight but they leave a 30-particle swarm unbalanced on two
 // threads, and sixteen spill registers and are slower.
-constexpr int kWidth = 8;
+#ifndef PENDULUM_BATCH_WIDTH
+#define PENDULUM_BATCH_WIDTH 8
+#endif
+constexpr int kWidth = PENDULUM_BATCH_WIDTH;
 using L = simd::Lanes<kWidth>;
 
 void rollout_zoh(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,

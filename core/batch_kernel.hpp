@@ -15,5 +15,6 @@ struct BatchKernel {
 
 BatchKernel batch_kernel_generic();  // baseline x86-64 (SSE2), or whatever the compiler targets
 BatchKernel batch_kernel_avx2();     // defined only when PENDULUM_HAVE_AVX2_KERNEL
+BatchKernel batch_kernel_avx512();   // defined only when PENDULUM_HAVE_AVX512_KERNEL
 
 }  // namespace pendulum

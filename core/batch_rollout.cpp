@@ -19,7 +19,19 @@ bool cpu_has_avx2() {
 #endif
 }
 
+bool cpu_has_avx512() {
+#if defined(PENDULUM_HAVE_AVX512_KERNEL) && (defined(__x86_64__) || defined(__i386__))
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
+#else
+    return false;
+#endif
+}
+
 BatchKernel kernel_for(SimdTarget target) {
+#if defined(PENDULUM_HAVE_AVX512_KERNEL)
+    if (target == SimdTarget::avx512) return batch_kernel_avx512();
+#endif
 #if defined(PENDULUM_HAVE_AVX2_KERNEL)
     if (target == SimdTarget::avx2) return batch_kernel_avx2();
 #endif
@@ -37,6 +49,7 @@ std::string_view simd_target_name(SimdTarget target) {
     switch (target) {
         case SimdTarget::generic: return "generic";
         case SimdTarget::avx2: return "avx2";
+        case SimdTarget::avx512: return "avx512";
     }
     return "?";
 }
@@ -45,6 +58,7 @@ const std::vector<SimdTarget>& available_simd_targets() {
     static const std::vector<SimdTarget> targets = [] {
         std::vector<SimdTarget> t{SimdTarget::generic};
         if (cpu_has_avx2()) t.push_back(SimdTarget::avx2);
+        if (cpu_has_avx512()) t.push_back(SimdTarget::avx512);
         return t;
     }();
     return targets;

@@ -12,7 +12,7 @@
 namespace pendulum {
 
 // The instruction sets the batched kernel is built for.
-enum class SimdTarget { generic, avx2 };
+enum class SimdTarget { generic, avx2, avx512 };
 
 std::string_view simd_target_name(SimdTarget target);
 

@@ -66,7 +66,11 @@ struct Lanes<1> {
 // The widest vector registers the target has, as GCC vector types. GCC lowers arithmetic on a
 // wider vector type well, but compares, selects and bit casts badly (lane by lane, through
 // memory), so a W-pack is an array of native vectors instead.
-#if defined(__AVX__)
+#if defined(__AVX512F__)
+inline constexpr int kNativeWidth = 8;
+typedef double NativeD __attribute__((vector_size(64)));
+typedef std::int64_t NativeI __attribute__((vector_size(64)));
+#elif defined(__AVX__)
 inline constexpr int kNativeWidth = 4;
 typedef double NativeD __attribute__((vector_size(32)));
 typedef std::int64_t NativeI __attribute__((vector_size(32)));
@@ -114,7 +118,10 @@ struct Lanes {
     }
     static D sqrt(D x) {
         for (auto& p : x.v) {
-#if defined(__AVX__)
+#if defined(__AVX512F__)
+            // = _mm512_sqrt_pd(p), whose undefined pass-through operand GCC 12 warns about.
+            p = _mm512_mask_sqrt_pd(p, static_cast<__mmask8>(0xFF), p);
+#elif defined(__AVX__)
             p = _mm256_sqrt_pd(p);
 #elif defined(__SSE2__)
             p = _mm_sqrt_pd(p);
@@ -139,7 +146,10 @@ struct Lanes {
     static bool any(M m) {
         NativeI acc = m.v[0];
         for (int p = 1; p < parts; ++p) acc |= m.v[p];
-#if defined(__AVX__)
+#if defined(__AVX512F__)
+        const __m512i a = reinterpret_cast<__m512i>(acc);
+        return _mm512_test_epi64_mask(a, a) != 0;
+#elif defined(__AVX__)
         const __m256i a = reinterpret_cast<__m256i>(acc);
         return !_mm256_testz_si256(a, a);
 #elif defined(__SSE2__)
