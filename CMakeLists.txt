@@ -16,6 +16,7 @@ option(TUNER_WERROR "Treat warnings as errors" OFF)
 option(TUNER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TUNER_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 set(TUNER_SANITIZE "" CACHE STRING "Sanitizers to enable, e.g. address,undefined or thread")
+option(WITH_MPI "Spread tuner batches and compare runs over MPI ranks (OpenMPI; README)" OFF)
 option(TUNER_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see scripts/fuzz.sh)" OFF)
 
 # SPEC §8: no FMA contraction, so results do not depend on -march or the machine.
@@ -38,6 +39,9 @@ find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+if(WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(optimizers)

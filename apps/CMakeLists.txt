@@ -21,8 +21,13 @@ target_link_libraries(tuner_serve PUBLIC tuner_tuning PkgConfig::CPP_HTTPLIB SQL
 add_executable(tuner tuner.cpp)
 target_link_libraries(tuner PRIVATE tuner_suite tuner_serve)
 
-add_library(tuner_suite STATIC suite.cpp gnuplot.cpp reproduce.cpp)
+add_library(tuner_suite STATIC suite.cpp gnuplot.cpp reproduce.cpp mpi_support.cpp)
 target_link_libraries(tuner_suite PUBLIC tuner_tuning)
+# -DWITH_MPI=ON: apps/mpi_support.cpp talks MPI; otherwise it is the one-process stand-in.
+if(WITH_MPI)
+  target_link_libraries(tuner_suite PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(tuner_suite PUBLIC TUNER_WITH_MPI=1)
+endif()
 
 add_executable(compare compare.cpp)
 target_link_libraries(compare PRIVATE tuner_suite)

@@ -1,6 +1,8 @@
 #include "apps/app_common.hpp"
 
+#include <atomic>
 #include <charconv>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fmt/format.h>
@@ -22,10 +24,49 @@ std::string one_line(std::string s) {
     while (!s.empty() && s.back() == ' ') s.pop_back();
     return s;
 }
+
+ErrorReporter g_reporter;
+
+void report(int code, const std::string& line) {
+    if (g_reporter) {
+        g_reporter(code, line);
+        return;
+    }
+    std::fprintf(stderr, "%s\n", line.c_str());
+}
+
+std::atomic<bool> g_cancel{false};
+volatile std::sig_atomic_t g_signal = 0;
+
+extern "C" void on_cancel_signal(int sig) {
+    g_signal = sig;
+    g_cancel.store(true);
+}
 }  // namespace
+
+void set_error_reporter(ErrorReporter reporter) { g_reporter = std::move(reporter); }
+
+void install_cancel_handlers() {
+    struct sigaction sa {};
+    sa.sa_handler = on_cancel_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+}
+
+const std::atomic<bool>* cancel_flag() { return &g_cancel; }
+int cancel_signal() { return g_signal; }
+
+int signal_exit_code(int rc) {
+    if (g_signal == SIGINT) return 130;
+    if (g_signal == SIGTERM) return 143;
+    return rc;
+}
 
 int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv,
                 const std::function<int()>& body) {
+    std::string line;
+    int code = kExitOk;
     try {
         try {
             app.parse(argc, argv);
@@ -39,24 +80,24 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
             std::fputs("0.1.0\n", stdout);
             return kExitOk;
         } catch (const CLI::ParseError& e) {
-            std::fprintf(stderr, "%s: error: %s (see %s --help)\n", program.c_str(),
-                         one_line(e.what()).c_str(), program.c_str());
-            return kExitUsage;
+            throw UsageError("", fmt::format("{} (see {} --help)", one_line(e.what()), program));
         }
         return body();
     } catch (const UsageError& e) {
-        std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
-        return kExitUsage;
+        code = kExitUsage;
+        line = fmt::format("{}: error: {}", program, one_line(e.what()));
     } catch (const InputError& e) {
-        std::fprintf(stderr, "%s: error: %s\n", program.c_str(), one_line(e.what()).c_str());
-        return kExitUsage;
+        code = kExitUsage;
+        line = fmt::format("{}: error: {}", program, one_line(e.what()));
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "%s: failure: %s\n", program.c_str(), one_line(e.what()).c_str());
-        return kExitFailure;
+        code = kExitFailure;
+        line = fmt::format("{}: failure: {}", program, one_line(e.what()));
     } catch (...) {
-        std::fprintf(stderr, "%s: failure: unknown exception\n", program.c_str());
-        return kExitFailure;
+        code = kExitFailure;
+        line = fmt::format("{}: failure: unknown exception", program);
     }
+    report(code, line);
+    return code;
 }
 
 std::string resolve_data_path(const std::string& relative) {

@@ -2,6 +2,7 @@
 // What the command-line programs share: error-to-exit-code mapping, flag parsing helpers,
 // JSON views of metrics. Only apps/ prints and picks exit codes.
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -30,6 +31,18 @@ public:
 // UsageError, InputError and CLI11 parse errors → 2; anything else → 1. Help → 0.
 int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv,
                 const std::function<int()>& body);
+
+// Where run_guarded's one error line goes (default: stderr). The MPI build routes it through
+// apps/mpi_support.hpp's Phases, which decides which rank prints and whether the job must end.
+using ErrorReporter = std::function<void(int exit_code, const std::string& line)>;
+void set_error_reporter(ErrorReporter reporter);
+
+// SIGINT and SIGTERM set a cancel flag instead of killing the program: a run stops at its next
+// iteration and writes what it has (tuner, compare). signal_exit_code(rc) is then 130 or 143.
+void install_cancel_handlers();
+const std::atomic<bool>* cancel_flag();
+int cancel_signal();  // 0 until a signal arrives, then SIGINT or SIGTERM
+int signal_exit_code(int rc);
 
 // Default scenario path: data/scenarios/paper-nominal.json, resolved against the working folder
 // first and then the source tree the binary was built from (so build/bin/tuner works anywhere).

@@ -1,12 +1,12 @@
 // compare: run an optimiser comparison suite over seeds and write a statistical report.
 #include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "apps/app_common.hpp"
+#include "apps/mpi_support.hpp"
 #include "apps/suite.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
@@ -16,13 +16,6 @@ using namespace pendulum;
 using namespace pendulum::app;
 
 namespace {
-
-std::atomic<bool> g_cancel{false};
-volatile std::sig_atomic_t g_signal = 0;
-extern "C" void on_signal(int sig) {
-    g_signal = sig;
-    g_cancel.store(true);
-}
 
 // Exit codes of compare beyond the common 0/1/2:
 constexpr int kExitSuiteTimeLimit = 3;  // the suite's time limit stopped runs (report still written)
@@ -50,8 +43,11 @@ int main(int argc, char** argv) {
     app.add_flag("--quiet", quiet, "do not print the summary");
     app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
 
+    // Under mpirun (MPI build): the runs are dealt to the ranks; rank 0 writes the report.
+    const mpi::World world = mpi::init(&argc, &argv);
+    mpi::Phases phases(world, "compare");
     init_logging("compare");
-    return run_guarded("compare", app, argc, argv, [&]() -> int {
+    const int exit_code = run_guarded("compare", app, argc, argv, [&]() -> int {
         set_log_level(log_level);
         Suite suite;
         try {
@@ -73,34 +69,42 @@ int main(int argc, char** argv) {
             suite.max_evals = static_cast<std::uint64_t>(*max_evals);
         }
         if (tolerance && !(*tolerance >= 0)) throw UsageError("--tolerance", "must be >= 0");
-        if (!baseline.empty()) {
+        if (!baseline.empty() && world.root()) {
             try {
                 (void)read_text_file(baseline, "baseline file");
             } catch (const InputError& e) {
                 throw UsageError("--baseline", e.what());
             }
         }
-        if (!write_baseline.empty()) {
+        if (!write_baseline.empty() && world.root()) {
             try {
                 check_writable(write_baseline);
             } catch (const InputError& e) {
                 throw UsageError("--write-baseline", e.what());
             }
         }
-        try {
-            std::filesystem::create_directories(out_dir);
-            check_writable(out_dir + "/runs.csv");
-        } catch (const std::exception& e) {
-            throw UsageError("--out", e.what());
+        if (world.root()) {
+            try {
+                std::filesystem::create_directories(out_dir);
+                check_writable(out_dir + "/runs.csv");
+            } catch (const std::exception& e) {
+                throw UsageError("--out", e.what());
+            }
         }
 
-        struct sigaction sa {};
-        sa.sa_handler = on_signal;
-        sigemptyset(&sa.sa_mask);
-        sigaction(SIGINT, &sa, nullptr);
-        sigaction(SIGTERM, &sa, nullptr);
+        if (mpi::fault_injected(world, "setup"))
+            throw UsageError("--suite", "injected fault (TUNER_MPI_FAULT) in this rank's set-up");
+        if (const int failed = phases.setup_done()) return failed;  // another rank printed why
 
-        const SuiteRun run = run_suite(suite, threads, &g_cancel, !quiet);
+        install_cancel_handlers();
+        RunSharing sharing;
+        if (world.distributed()) {
+            sharing.owns = [&](std::size_t i) { return mpi::owns_run(world, i); };
+            sharing.gather = [&](std::vector<RunRecord>& runs) { mpi::gather_runs(world, runs); };
+        }
+        const SuiteRun run = run_suite(suite, threads, cancel_flag(), !quiet && world.root(), sharing);
+        phases.run_done();
+        if (!world.root()) return kExitOk;
         const Summary summary = summarise(run);
         write_report(run, summary, out_dir);
         if (!quiet) std::fputs(summary.markdown.c_str(), stdout);
@@ -120,8 +124,7 @@ int main(int argc, char** argv) {
                 rc = kExitBaseline;
         }
         std::fflush(stdout);
-        if (g_signal == SIGINT) return 130;
-        if (g_signal == SIGTERM) return 143;
+        if (cancel_signal() != 0) return signal_exit_code(rc);
         if (run.hit_time_limit) {
             std::fprintf(stderr, "compare: the suite's time limit (%.0f s) stopped runs; the report marks them\n",
                          suite.time_limit.value_or(0.0));
@@ -129,4 +132,6 @@ int main(int argc, char** argv) {
         }
         return rc;
     });
+    mpi::finalize();
+    return exit_code;
 }

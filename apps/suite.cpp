@@ -167,7 +167,8 @@ std::string_view run_status_name(RunStatus s) {
 // ---------------------------------------------------------------------------------------------
 // Running
 
-SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel, bool show_progress) {
+SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel, bool show_progress,
+                   const RunSharing& sharing) {
     SuiteRun out;
     out.suite = suite;
     for (std::size_t p = 0; p < suite.problems.size(); ++p)
@@ -190,6 +191,7 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
     arena.execute([&] {
         tbb::parallel_for(std::size_t{0}, out.runs.size(), [&](std::size_t i) {
             RunRecord& rec = out.runs[i];
+            if (sharing.owns && !sharing.owns(i)) return;  // another process's
             const SuiteProblem& problem = suite.problems[rec.problem];
             if (cancel && cancel->load()) {
                 rec.status = RunStatus::not_run;
@@ -228,6 +230,7 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
         });
     });
     if (progress) std::fputs("\n", stderr);
+    if (sharing.gather) sharing.gather(out.runs);
     out.wall_time_s = elapsed();
 
     // Targets relative to the best cost any run found on the problem (COCO's fixed-target view).

@@ -2,6 +2,7 @@
 // The optimiser comparison suite (compare): which problems, algorithms, seeds and budgets; the
 // runs; and the statistics over seeds (COCO / IOHprofiler style: fixed-budget and fixed-target).
 #include <atomic>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -58,7 +59,14 @@ struct SuiteRun {
 
 // Runs every (problem, algorithm, seed) with `threads` runs at once, each on a one-thread cost
 // engine, so the results do not depend on scheduling.
-SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel, bool show_progress);
+// With `sharing` (compare under mpirun), this process runs only the runs it owns; gather then
+// fills in the others (on the process that writes the report) before the targets are computed.
+struct RunSharing {
+    std::function<bool(std::size_t run)> owns;
+    std::function<void(std::vector<RunRecord>& runs)> gather;
+};
+SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel, bool show_progress,
+                   const RunSharing& sharing = {});
 
 struct Summary {
     nlohmann::ordered_json json;

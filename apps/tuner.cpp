@@ -1,6 +1,5 @@
 // tuner: tune a controller's gains on a scenario with one optimiser (SPEC §7).
 #include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -8,6 +7,7 @@
 #include <unistd.h>
 
 #include "apps/app_common.hpp"
+#include "apps/mpi_support.hpp"
 #include "apps/reproduce.hpp"
 #include "apps/serve_cli.hpp"
 #include "apps/tuning.hpp"
@@ -19,22 +19,6 @@ using namespace pendulum;
 using namespace pendulum::app;
 
 namespace {
-
-std::atomic<bool> g_cancel{false};
-volatile std::sig_atomic_t g_signal = 0;
-
-extern "C" void on_signal(int sig) {
-    g_signal = sig;
-    g_cancel.store(true);
-}
-
-void install_signal_handlers() {
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
-}
 
 // A one-line progress display on stderr, only when stderr is a terminal.
 class ProgressLine {
@@ -161,20 +145,23 @@ int main(int argc, char** argv) {
     // The tuning service: `tuner serve` and its clients `submit`, `status`, `fetch` (apps/serve*.cpp).
     const auto service = serve::add_service_commands(app);
 
+    // Under mpirun (MPI build): rank 0 tunes, the others evaluate their share of every batch.
+    const mpi::World world = mpi::init(&argc, &argv);
+    mpi::Phases phases(world, "tuner");
     init_logging("tuner");
-    return run_guarded("tuner", app, argc, argv, [&]() -> int {
+    const int rc = run_guarded("tuner", app, argc, argv, [&]() -> int {
         set_log_level(log_level);
+        if (world.distributed() && (list_algos || !app.get_subcommands().empty()))  // the parsed ones
+            throw UsageError("mpirun", "only a tuning run is spread over MPI ranks; run --list-algos, reproduce and "
+                                       "the service as one process");
         if (list_algos) {
             print_algorithms();
             return kExitOk;
         }
         if (const auto rc = serve::run_service_command(*service)) return *rc;
         if (reproduce->parsed()) {
-            install_signal_handlers();
-            const int rc = run_reproduce(repro, &g_cancel);
-            if (g_signal == SIGINT) return 130;
-            if (g_signal == SIGTERM) return 143;
-            return rc;
+            install_cancel_handlers();
+            return signal_exit_code(run_reproduce(repro, cancel_flag()));
         }
         TuneFlags flags;
         flags.algo = algo;
@@ -194,14 +181,15 @@ int main(int argc, char** argv) {
         }
         apply_bounds_flag("--bounds", bounds_text, req.controller, req.lower, req.upper);
         const std::unique_ptr<opt::Optimizer> probe = probe_algorithm(req);
-        if (!history_path.empty()) {
+        // Output paths are rank 0's business (on a cluster the other ranks may not even see them).
+        if (!history_path.empty() && world.root()) {
             try {
                 check_writable(history_path);
             } catch (const InputError& e) {
                 throw UsageError("--history", e.what());
             }
         }
-        if (!ioh_dir.empty()) {
+        if (!ioh_dir.empty() && world.root()) {
             try {
                 std::filesystem::create_directories(ioh_dir);
                 check_writable(ioh_dir + "/probe");
@@ -210,13 +198,38 @@ int main(int argc, char** argv) {
             }
         }
 
-        install_signal_handlers();
+        if (mpi::fault_injected(world, "setup"))
+            throw UsageError("--scenario", "injected fault (TUNER_MPI_FAULT) in this rank's set-up");
+        if (const int failed = phases.setup_done()) return failed;  // another rank printed why
+
+        install_cancel_handlers();
+        if (!world.root()) {
+            // mpirun sends SIGINT/SIGTERM to every rank: this one goes on serving until rank 0,
+            // which stops at its next iteration, releases it.
+            CostEngine engine(req.scenario, req.controller, req.threads);
+            mpi::DistributedEvaluator(engine, world).serve();
+            phases.run_done();
+            return kExitOk;
+        }
+        std::unique_ptr<mpi::DistributedEvaluator> distributed;
+        TuningHooks hooks;
+        if (world.distributed()) {
+            hooks.objective = [&](CostEngine& engine) -> opt::BatchObjective {
+                distributed = std::make_unique<mpi::DistributedEvaluator>(engine, world);
+                return [d = distributed.get()](std::span<const double> x, std::span<double> f) { d->evaluate(x, f); };
+            };
+            hooks.after_search = [&] {
+                distributed->stop();
+                phases.run_done();
+            };
+        }
         ProgressLine progress(max_evals.value_or(probe->default_max_evals(controller_info(req.controller).dimension())));
         spdlog::info("tuning {} on {} with {}", controller_text, req.scenario.name, probe->name());
-        TuneOutcome out = run_tuning(req, [&](const opt::HistoryRow& row) { progress.update(row); }, &g_cancel,
-                                     /*with_sensitivity=*/g_signal == 0);
+        TuneOutcome out = run_tuning(req, [&](const opt::HistoryRow& row) { progress.update(row); }, cancel_flag(),
+                                     /*with_sensitivity=*/cancel_signal() == 0, hooks);
+        phases.run_done();
         progress.finish();
-        if (out.result.evaluations == 0 && g_signal == 0)
+        if (out.result.evaluations == 0 && cancel_signal() == 0)
             throw std::runtime_error("no evaluation was made (is --time-limit too short?)");
 
         std::optional<std::string> written;
@@ -230,8 +243,8 @@ int main(int argc, char** argv) {
         else
             std::fputs(human_summary(req, out, written).c_str(), stdout);
         std::fflush(stdout);
-        if (g_signal == SIGINT) return 130;
-        if (g_signal == SIGTERM) return 143;
-        return kExitOk;
+        return signal_exit_code(kExitOk);
     });
+    mpi::finalize();
+    return rc;
 }

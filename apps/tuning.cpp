@@ -107,18 +107,20 @@ Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller
 }
 
 TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer, const std::atomic<bool>* cancel,
-                       bool with_sensitivity) {
+                       bool with_sensitivity, const TuningHooks& hooks) {
     const auto& info = controller_info(request.controller);
     const auto optimizer = opt::make_optimizer(request.algo, request.settings);
     CostEngine engine(request.scenario, request.controller, request.threads);
-    const opt::Problem problem = make_problem(engine, request.lower.empty() ? info.lower : request.lower,
-                                              request.upper.empty() ? info.upper : request.upper);
+    opt::Problem problem = make_problem(engine, request.lower.empty() ? info.lower : request.lower,
+                                        request.upper.empty() ? info.upper : request.upper);
+    if (hooks.objective) problem.objective = hooks.objective(engine);
     opt::RunOptions options;
     options.seed = request.seed;
     options.budget = request.budget;
     options.observer = observer;
     options.cancel = cancel;
     TuneOutcome out{optimizer->minimize(problem, options), {}, std::nullopt};
+    if (hooks.after_search) hooks.after_search();
     if (!out.result.best_x.empty()) {
         out.best = evaluate_scenario(request.scenario, request.controller, out.result.best_x);
         if (with_sensitivity && out.best.cost) out.sensitivity = cost_sensitivity(request.scenario, request.controller, out.result.best_x);

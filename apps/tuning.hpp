@@ -2,6 +2,7 @@
 // The glue between the pendulum (core/) and the optimisers (optimizers/): one tuning request in,
 // one result out. Shared by tuner, compare and reproduce.
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -64,8 +65,17 @@ void apply_bounds_flag(const std::string& flag, const std::string& text, Control
 // A Problem whose batch objective is the engine (penalty for divergence, SPEC §3).
 opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower, const std::vector<double>& upper);
 
+// Ways to reach into a tuning run (the MPI build spreads the batches over ranks with them).
+struct TuningHooks {
+    // Replaces the engine's batch objective; empty: CostEngine::evaluate via make_problem.
+    std::function<opt::BatchObjective(CostEngine&)> objective;
+    // Called once the optimiser has returned, before the best gains are re-simulated.
+    std::function<void()> after_search;
+};
+
 TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer = {},
-                       const std::atomic<bool>* cancel = nullptr, bool with_sensitivity = true);
+                       const std::atomic<bool>* cancel = nullptr, bool with_sensitivity = true,
+                       const TuningHooks& hooks = {});
 
 // SPEC §8: how fragile the optimum is (gain nudges of 1e-9 relative, and dt/2).
 Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller, const std::vector<double>& gains);

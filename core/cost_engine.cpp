@@ -38,24 +38,32 @@ bool all_finite(std::span<const double> g) {
 
 std::vector<std::optional<double>> CostEngine::evaluate_raw(std::span<const double> gains,
                                                             std::size_t count) {
+    const auto per_plant = evaluate_plant_jobs(gains, count, 0, count * plants_.size());
+    return finish_batch(per_plant, count);
+}
+
+std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<const double> gains,
+                                                                   std::size_t count, std::size_t begin,
+                                                                   std::size_t end) {
     if (gains.size() != count * dimension_)
         throw std::invalid_argument(fmt::format("CostEngine: {} values for {} gain vectors of {}",
                                                 gains.size(), count, dimension_));
     const std::size_t variants = plants_.size();
-    // One slot per (gain vector, plant) job, in that order; filled in any order, reduced in
-    // index order. A gain vector with a non-finite entry is not run: its slots stay nullopt.
-    std::vector<std::optional<double>> per_plant(count * variants);
+    if (begin > end || end > count * variants)
+        throw std::invalid_argument(fmt::format("CostEngine: jobs [{}, {}) outside the batch's {}", begin, end,
+                                                count * variants));
+    // One slot per (gain vector, plant) job, in that order; filled in any order. A gain vector
+    // with a non-finite entry is not run: its slots stay nullopt.
+    std::vector<std::optional<double>> per_plant(end - begin);
     std::vector<std::size_t> slots;
     std::vector<RolloutJob> jobs;
     slots.reserve(per_plant.size());
     jobs.reserve(per_plant.size());
-    for (std::size_t i = 0; i < count; ++i) {
-        const auto g = gains.subspan(i * dimension_, dimension_);
+    for (std::size_t k = begin; k < end; ++k) {
+        const auto g = gains.subspan(k / variants * dimension_, dimension_);
         if (!all_finite(g)) continue;
-        for (std::size_t v = 0; v < variants; ++v) {
-            slots.push_back(i * variants + v);
-            jobs.push_back({g, &plants_[v]});
-        }
+        slots.push_back(k - begin);
+        jobs.push_back({g, &plants_[k % variants]});
     }
     // zoh runs batch_width jobs per kernel call, in lockstep (core/batch_rollout.hpp), summing
     // only the cost's metrics; a job's result does not depend on its group (nor on the lane width:
@@ -69,7 +77,7 @@ std::vector<std::optional<double>> CostEngine::evaluate_raw(std::span<const doub
         const auto group_jobs = std::span(jobs).subspan(first, std::min(width, jobs.size() - first));
         RolloutResult results[kMaxBatchWidth];
         // A lone job (a one-point method such as NLopt's, or the last of a batch) runs on the
-        // one-lane kernel: same bits, without paying for seven padding lanes.
+        // one-lane kernel: same bits, without paying for the padding lanes.
         if (batched && group_jobs.size() > 1)
             rollout_batch(scenario_, controller_, group_jobs, std::span(results, group_jobs.size()),
                           simd_target_, wanted);
@@ -86,17 +94,29 @@ std::vector<std::optional<double>> CostEngine::evaluate_raw(std::span<const doub
                               for (std::size_t g = range.begin(); g != range.end(); ++g) run_group(g);
                           });
     });
+    return per_plant;
+}
+
+std::vector<std::optional<double>> CostEngine::finish_batch(std::span<const std::optional<double>> per_plant,
+                                                            std::size_t count) {
+    const std::size_t variants = plants_.size();
+    if (per_plant.size() != count * variants)
+        throw std::invalid_argument(fmt::format("CostEngine: {} per-plant costs for {} gain vectors of {} plants",
+                                                per_plant.size(), count, variants));
     std::vector<std::optional<double>> out(count);
     for (std::size_t i = 0; i < count; ++i)
-        out[i] = aggregate_costs(scenario_, std::span(per_plant).subspan(i * variants, variants));
+        out[i] = aggregate_costs(scenario_, per_plant.subspan(i * variants, variants));
     evaluations_.fetch_add(count, std::memory_order_relaxed);
     return out;
 }
 
-void CostEngine::evaluate(std::span<const double> gains, std::span<double> costs) {
-    const auto raw = evaluate_raw(gains, costs.size());
+void CostEngine::penalise(std::span<const std::optional<double>> raw, std::span<double> costs) {
     for (std::size_t i = 0; i < costs.size(); ++i)
         costs[i] = raw[i] && std::isfinite(*raw[i]) ? *raw[i] : kDivergencePenalty;
+}
+
+void CostEngine::evaluate(std::span<const double> gains, std::span<double> costs) {
+    penalise(evaluate_raw(gains, costs.size()), costs);
 }
 
 double CostEngine::evaluate_one(std::span<const double> gains) {

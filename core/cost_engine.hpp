@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -46,6 +47,19 @@ public:
                                                     std::size_t count);
 
     std::uint64_t evaluations() const { return evaluations_.load(std::memory_order_relaxed); }
+
+    // The two halves of evaluate_raw, for spreading one batch over processes (apps/mpi_support):
+    // a batch of `count` gain vectors is count × plants() jobs, job k being gain vector
+    // k / plants() on plant variant k % plants(). Any split of the jobs gives the same bits.
+    std::size_t plants() const { return plants_.size(); }
+    // Per-plant costs of jobs [begin, end) (nullopt: diverged, or a non-finite gain vector).
+    std::vector<std::optional<double>> evaluate_plant_jobs(std::span<const double> gains, std::size_t count,
+                                                           std::size_t begin, std::size_t end);
+    // Aggregates count × plants() per-plant costs into `count` scenario costs, as evaluate_raw.
+    std::vector<std::optional<double>> finish_batch(std::span<const std::optional<double>> per_plant,
+                                                    std::size_t count);
+    // The penalty rule of evaluate(): raw cost → what an optimiser sees.
+    static void penalise(std::span<const std::optional<double>> raw, std::span<double> costs);
 
 private:
     Scenario scenario_;

@@ -42,3 +42,16 @@ if(NODE_EXECUTABLE)
                    --tuner $<TARGET_FILE:tuner> --artifacts ${CMAKE_BINARY_DIR}/test-artifacts)
   set_tests_properties(serve_dashboard_browser PROPERTIES LABELS e2e TIMEOUT 180 SKIP_RETURN_CODE 77)
 endif()
+
+# The MPI build's tests (-DWITH_MPI=ON): `mpirun -np N tuner|compare` against one process, and the
+# failure protocol. One mpirun at a time (RUN_SERIAL): they oversubscribe the cores already.
+if(WITH_MPI)
+  add_executable(mpi_tests mpi/mpi_e2e.cpp e2e_support.cpp)
+  target_include_directories(mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(mpi_tests PRIVATE tuner_suite GTest::gtest_main nlohmann_json::nlohmann_json fmt::fmt)
+  target_compile_definitions(mpi_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             TUNER_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+                             TUNER_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(mpi_tests tuner compare)
+  gtest_discover_tests(mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mpi RUN_SERIAL TRUE)
+endif()

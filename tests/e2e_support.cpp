@@ -15,7 +15,10 @@
 
 namespace e2e {
 
-std::string bin(const std::string& program) { return std::string(TUNER_BIN_DIR) + "/" + program; }
+std::string bin(const std::string& program) {
+    if (!program.empty() && program[0] == '/') return program;  // a program outside the build (mpirun)
+    return std::string(TUNER_BIN_DIR) + "/" + program;
+}
 std::string source_path(const std::string& relative) { return std::string(TUNER_SOURCE_DIR) + "/" + relative; }
 
 std::string temp_dir() {

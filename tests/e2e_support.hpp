@@ -10,7 +10,7 @@ struct Run {
     std::string out, err;
 };
 
-// Runs build/bin/PROGRAM with args (no shell), optional stdin text; times out after `timeout_s`.
+// Runs build/bin/PROGRAM (or PROGRAM itself when it is an absolute path) with args (no shell), optional stdin text; times out after `timeout_s`.
 Run run(const std::string& program, const std::vector<std::string>& args, double timeout_s = 120);
 
 std::string bin(const std::string& program);
