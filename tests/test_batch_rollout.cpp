@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core/batch_rollout.hpp"
+#include "core/lanes_simd.hpp"
 #include "core/cost_engine.hpp"
 #include "core/simulator.hpp"
 #include "core/sine.hpp"
