@@ -489,10 +489,18 @@ std::vector<double> evaluation_grid(std::uint64_t max_evals) {
     return grid;
 }
 
+// A problem on which no run made an evaluation (the suite was interrupted or ran out of time
+// first) has nothing to plot; gnuplot would fail on its empty columns.
+bool has_history(const SuiteRun& run, std::size_t problem) {
+    return std::any_of(run.runs.begin(), run.runs.end(),
+                       [&](const RunRecord& r) { return r.problem == problem && !r.result.history.empty(); });
+}
+
 void write_plots(const SuiteRun& run, const std::string& dir) {
     const Suite& s = run.suite;
     const auto grid = evaluation_grid(s.max_evals);
     for (std::size_t p = 0; p < s.problems.size(); ++p) {
+        if (!has_history(run, p)) continue;
         const std::string base = sanitize(s.problems[p].id);
         // convergence: per algorithm median and 10-90% band of best-so-far
         std::string csv = "evaluations";
@@ -580,9 +588,12 @@ void write_report(const SuiteRun& run, const Summary& summary, const std::string
     write_plots(run, dir);
     std::string md = summary.markdown;
     md += "\n## Figures\n\n";
-    for (const auto& p : s.problems) {
-        const std::string base = sanitize(p.id);
-        md += fmt::format("- {}: [convergence](convergence_{}.png), [ECDF](ecdf_{}.png)\n", p.id, base, base);
+    for (std::size_t p = 0; p < s.problems.size(); ++p) {
+        const std::string base = sanitize(s.problems[p].id);
+        if (has_history(run, p))
+            md += fmt::format("- {}: [convergence](convergence_{}.png), [ECDF](ecdf_{}.png)\n", s.problems[p].id, base, base);
+        else
+            md += fmt::format("- {}: no run made an evaluation, so no figure\n", s.problems[p].id);
     }
     write_file_atomically(dir + "/summary.md", md);
     write_file_atomically(dir + "/summary.json", summary.json.dump(2) + "\n");

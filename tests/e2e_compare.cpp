@@ -69,6 +69,19 @@ TEST(CliCompare, SuiteTimeLimitStopsRunsMarksThemAndStillReports) {
     EXPECT_NE(e2e::read_file(dir + "/o/summary.md").find("time limit"), std::string::npos);
 }
 
+TEST(CliCompare, ProblemsWithoutAnyEvaluationGetNoFigureAndNoGnuplotError) {
+    const std::string dir = e2e::temp_dir();
+    // A time limit that is over before the first run starts: every run is not_run.
+    const std::string suite = suite_file(dir, 2, 3000, R"(, "time_limit": 1e-9)");
+    const auto r = e2e::run("compare", {"--suite", suite, "--out", dir + "/o", "--quiet"}, 60);
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    EXPECT_EQ(r.err.find("gnuplot failed"), std::string::npos) << r.err;
+    const std::string md = e2e::read_file(dir + "/o/summary.md");
+    EXPECT_NE(md.find("paper-nominal/stsmc: no run made an evaluation, so no figure"), std::string::npos) << md;
+    EXPECT_NE(md.find("paper-load/astsmc: no run made an evaluation, so no figure"), std::string::npos) << md;
+    EXPECT_FALSE(e2e::exists(dir + "/o/convergence_paper-nominal_stsmc.png"));
+}
+
 TEST(CliCompare, BaselineGatesOnTheMedian) {
     const std::string dir = e2e::temp_dir();
     const std::string suite = suite_file(dir, 3, 150);
