@@ -30,6 +30,15 @@ exclude_tests='^(spec_reference_crosscheck|serve_dashboard_browser)$'
 
 elapsed() { echo "$(( $(date +%s) - $1 ))"; }
 
+# The end-to-end tests bound every wait for a child program (tests/e2e_support.hpp: 120 s for a
+# run, 60 s for a signalled program to stop, the serve harness's polls). Under a sanitizer the
+# same run is several times slower, more on a loaded machine, and a bound that expires kills a
+# program that was only slow (exit 137: seen under ASan with another build running). The harness
+# multiplies its bounds by TUNER_TEST_TIMEOUT_SCALE; the per-test ctest --timeout below stays the
+# last resort. Measured on an idle 2-core machine, the slowest e2e test takes 9 s under ASan.
+asan_timeout_scale="${TUNER_TEST_TIMEOUT_SCALE:-4}"
+tsan_timeout_scale="${TUNER_TEST_TIMEOUT_SCALE:-6}"
+
 configure_and_build() {  # folder, TUNER_SANITIZE, extra flags
   local dir="$1" sanitizers="$2" flags="$3"
   echo "sanitize: configuring $dir (TUNER_SANITIZE=$sanitizers)"
@@ -73,7 +82,8 @@ run_asan() {
   if lsan_works; then leaks=1; else echo "sanitize: LeakSanitizer does not work here; detect_leaks=0"; fi
   export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=$leaks:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1:symbolize=1"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:symbolize=1"
-  echo "sanitize: build-asan: running the test suite (ASAN_OPTIONS=$ASAN_OPTIONS)"
+  export TUNER_TEST_TIMEOUT_SCALE="$asan_timeout_scale"
+  echo "sanitize: build-asan: running the test suite (ASAN_OPTIONS=$ASAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -LE reference \
     "${extra_ctest[@]}"
   echo "sanitize: asan pass clean in $(elapsed "$t0") s"
@@ -89,7 +99,8 @@ run_tsan() {
   # thread-count determinism (unit), and the programs with --threads, the compare suite runner
   # (a TBB arena of runs) and the signal-driven cancel flag (end to end).
   local threaded='^(CostEngine|BatchCostEngine|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce)\.'
-  echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS)"
+  export TUNER_TEST_TIMEOUT_SCALE="$tsan_timeout_scale"
+  echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   ctest --test-dir build-tsan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
     "${extra_ctest[@]}"
   echo "sanitize: tsan pass clean in $(elapsed "$t0") s"

@@ -22,9 +22,9 @@ std::int64_t submit(Client& c, const json& body) {
     return r.json().value("id", std::int64_t{-1});
 }
 
-// Waits until the job has at least `rows` history rows while running (≤ timeout).
+// Waits until the job has at least `rows` history rows while running (≤ scaled timeout).
 bool wait_progress(Client& c, std::int64_t id, std::uint64_t iterations, double timeout_s = 30) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
     while (std::chrono::steady_clock::now() < deadline) {
         const auto j = c.get("/v1/jobs/" + std::to_string(id)).json();
         if (j.is_object() && j["progress"]["iteration"].get<std::uint64_t>() >= iterations) return true;
@@ -247,7 +247,7 @@ TEST(Serve, CancelKeepsBestSoFarAndSseStreamsEveryIteration) {
     std::string events;
     std::thread reader([&] {
         Client sse(server.port());
-        sse.raw().set_read_timeout(60);
+        sse.raw().set_read_timeout(scaled_seconds(60));
         sse.raw().Get(fmt::format("/v1/jobs/{}/events", long_id), sse.headers("text/event-stream"),
                       [&](const char* data, std::size_t n) {
                           events.append(data, n);

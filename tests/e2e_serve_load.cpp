@@ -122,7 +122,7 @@ TEST(ServeLoad, FiftySseClientsAtOnce) {
     for (int i = 0; i < kClients; ++i) {
         threads.emplace_back([&, i] {
             Client sse(server.port());
-            sse.raw().set_read_timeout(60);
+            sse.raw().set_read_timeout(scaled_seconds(60));
             ++connected;
             sse.raw().Get("/v1/jobs/" + std::to_string(id) + "/events", sse.headers("text/event-stream"),
                           [&](const char* data, std::size_t n) {

@@ -1,6 +1,7 @@
 #include "e2e_support.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <fcntl.h>
@@ -14,6 +15,21 @@
 #include <unistd.h>
 
 namespace e2e {
+
+double timeout_scale() {
+    static const double scale = [] {
+        const char* text = std::getenv("TUNER_TEST_TIMEOUT_SCALE");
+        if (!text || !*text) return 1.0;
+        char* end = nullptr;
+        const double x = std::strtod(text, &end);
+        if (end == text || *end != '\0' || !std::isfinite(x) || x < 1 || x > 1000)
+            throw std::runtime_error(std::string("TUNER_TEST_TIMEOUT_SCALE must be a number from 1 to 1000, not '") + text + "'");
+        return x;
+    }();
+    return scale;
+}
+
+double scaled_timeout(double seconds) { return seconds * timeout_scale(); }
 
 std::string bin(const std::string& program) {
     if (!program.empty() && program[0] == '/') return program;  // a program outside the build (mpirun)
@@ -68,7 +84,7 @@ Run run(const std::string& program, const std::vector<std::string>& args, double
         ::_exit(127);
     }
     int status = 0;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
     while (::waitpid(pid, &status, WNOHANG) == 0) {
         if (std::chrono::steady_clock::now() > deadline) {
             ::kill(pid, SIGKILL);
@@ -129,7 +145,7 @@ std::optional<unsigned long long> caught_signals(int pid) {
 }  // namespace
 
 bool wait_until_catching(const Process& p, int signal, double timeout_s) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
     while (std::chrono::steady_clock::now() < deadline) {
         // WNOWAIT: leave an exited child for finish() to collect.
         siginfo_t info{};
@@ -150,7 +166,7 @@ Finished finish(Process& p, double timeout_s) {
     Finished r;
     if (p.pid <= 0) return r;
     int status = 0;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
     while (::waitpid(p.pid, &status, WNOHANG) == 0) {
         if (std::chrono::steady_clock::now() > deadline) {
             r.timed_out = true;

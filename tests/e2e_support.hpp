@@ -10,7 +10,17 @@ struct Run {
     std::string out, err;
 };
 
-// Runs build/bin/PROGRAM (or PROGRAM itself when it is an absolute path) with args (no shell), optional stdin text; times out after `timeout_s`.
+// Every wait bound of the harness (run, wait_until_catching, finish, and the serve harness's) is
+// multiplied by TUNER_TEST_TIMEOUT_SCALE when it is set (a number >= 1; anything else is an error
+// that fails the first test using it). scripts/sanitize.sh sets it: the same test under ASan or TSan
+// is several times slower, and more so on a loaded machine, and a bound that expires there kills
+// a program that was only slow (exit 137). Unset (the normal build), the bounds are as written.
+double timeout_scale();
+// `seconds` times timeout_scale().
+double scaled_timeout(double seconds);
+
+// Runs build/bin/PROGRAM (or PROGRAM itself when it is an absolute path) with args (no shell), optional stdin text; times out after
+// scaled_timeout(timeout_s).
 Run run(const std::string& program, const std::vector<std::string>& args, double timeout_s = 120);
 
 std::string bin(const std::string& program);
@@ -30,7 +40,7 @@ struct Process {
 // Like run(), but returns at once; stdin is /dev/null, stdout and stderr go to files.
 Process start(const std::string& program, const std::vector<std::string>& args);
 // True once the process catches `signal` (Linux: SigCgt in /proc/PID/status), i.e. its handler is
-// installed; false if it exited or `timeout_s` passed first.
+// installed; false if it exited or scaled_timeout(timeout_s) passed first.
 bool wait_until_catching(const Process& p, int signal, double timeout_s);
 // Sends `signal` to the process.
 void send_signal(const Process& p, int signal);
@@ -40,7 +50,8 @@ struct Finished : Run {
     int term_signal = 0;     // killed by this signal (exit_code is then 128 + it)
     bool timed_out = false;  // still running after the timeout: killed with SIGKILL
 };
-// Waits at most `timeout_s` for the process (then SIGKILL), collects its output, removes `dir`.
+// Waits at most scaled_timeout(timeout_s) for the process (then SIGKILL), collects its output,
+// removes `dir`.
 Finished finish(Process& p, double timeout_s);
 
 }  // namespace e2e

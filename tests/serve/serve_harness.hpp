@@ -4,6 +4,7 @@
 #include <httplib.h>
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <fcntl.h>
 #include <filesystem>
@@ -19,7 +20,12 @@
 #include <unistd.h>
 #include <vector>
 
+#include "../e2e_support.hpp"  // e2e::scaled_timeout: every wait below is scaled under sanitizers
+
 namespace serve_test {
+
+// A bound for httplib's connection and read timeouts (whole seconds), scaled like the others.
+inline time_t scaled_seconds(double seconds) { return static_cast<time_t>(std::ceil(e2e::scaled_timeout(seconds))); }
 
 inline std::string bin(const std::string& program) { return std::string(TUNER_BIN_DIR) + "/" + program; }
 
@@ -72,7 +78,8 @@ public:
             ::_exit(127);
         }
         const std::regex re("listening on http://127\\.0\\.0\\.1:([0-9]+)");
-        for (int i = 0; i < 1000 && port_ == 0; ++i) {  // ≤ 10 s
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(10));
+        while (port_ == 0 && std::chrono::steady_clock::now() < deadline) {
             std::smatch m;
             const std::string out = slurp(out_path_);
             if (std::regex_search(out, m, re)) port_ = std::stoi(m[1]);
@@ -112,11 +119,12 @@ public:
             pid_ = -1;
         }
     }
-    // SIGTERM and wait (≤ timeout); returns the exit code (or 128 + signal), −1 on timeout (then killed).
+    // SIGTERM and wait (≤ scaled timeout); returns the exit code (or 128 + signal), −1 on timeout
+    // (then killed).
     int stop(double timeout_s = 20) {
         if (pid_ <= 0) return exit_code();
         ::kill(pid_, SIGTERM);
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
         while (running()) {
             if (std::chrono::steady_clock::now() > deadline) {
                 kill9();
@@ -141,8 +149,8 @@ private:
 class Client {
 public:
     explicit Client(int port, std::string token = {}) : c_("127.0.0.1", port), token_(std::move(token)) {
-        c_.set_connection_timeout(5);
-        c_.set_read_timeout(30);
+        c_.set_connection_timeout(scaled_seconds(5));
+        c_.set_read_timeout(scaled_seconds(30));
         c_.set_keep_alive(true);
         c_.set_tcp_nodelay(true);
     }
@@ -167,9 +175,9 @@ public:
     Reply post(const std::string& path, const nlohmann::json& body) { return post(path, body.dump()); }
     httplib::Client& raw() { return c_; }
 
-    // Polls until the job has ended (≤ timeout); returns its last JSON.
+    // Polls until the job has ended (≤ scaled timeout); returns its last JSON.
     nlohmann::json wait_job(std::int64_t id, double timeout_s = 60) {
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
         nlohmann::json j;
         while (std::chrono::steady_clock::now() < deadline) {
             j = get("/v1/jobs/" + std::to_string(id)).json();
