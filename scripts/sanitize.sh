@@ -89,16 +89,102 @@ run_asan() {
   echo "sanitize: asan pass clean in $(elapsed "$t0") s"
 }
 
+# Debian's libtbb is not built with -fsanitize=thread, so TSan cannot see the synchronisation by
+# which TBB hands a task to a worker, recycles task memory and joins again, and reports accesses on
+# either side as races: TBB's own partitioner state, and the project's results written by a worker
+# and read after parallel_for. This bridge makes those edges visible, and only those:
+#  - libtbb announces spawn/steal hand-offs through Intel's ITT notification API (and the inline
+#    code of its headers does too, for spawn, fold and join, when compiled with
+#    -DTBB_USE_PROFILING_TOOLS=2). libtbb loads the ITT "collector" named by INTEL_LIBITTNOTIFY64;
+#    the bridge is one, turning "releasing"/"acquired" into __tsan_release/__tsan_acquire.
+#  - preloaded, it wraps libtbb's task allocator (r1::allocate/deallocate: a block freed by one
+#    thread and reused by another) and the joins (r1::execute_and_wait, r1::wait: the waiter's
+#    load-acquire of wait_context::m_ref_count, 8 bytes into the object in oneTBB 2021, happens
+#    inside libtbb).
+# These are edges TBB really provides (an instrumented libtbb would show TSan the same), so a race
+# in project code is still reported. Checked (throwaway programs and edits, not kept): an
+# unguarded counter in a parallel_for body, a global written from two threads' parallel_for
+# bodies, and a static counter put into CostEngine's parallel_for body (CostEngine.* then fails
+# with TSan's exit 66); and without the bridge, CostEngine.* alone gets dozens of false reports.
+# Every way the bridge can stop working (another oneTBB ABI, the collector not loaded) brings those
+# false reports back, so it fails loudly, never quietly.
+write_itt_bridge() {
+  cat >"$1.c" <<'C'
+/* ITT -> ThreadSanitizer bridge for the sanitizer build (scripts/sanitize.sh); oneTBB 2021 ABI. */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <stddef.h>
+void __tsan_acquire(void* addr) __attribute__((weak));
+void __tsan_release(void* addr) __attribute__((weak));
+static void acquire(void* a) { if (__tsan_acquire && a) __tsan_acquire(a); }
+static void release(void* a) { if (__tsan_release && a) __tsan_release(a); }
+#define REAL(sym, type) static __typeof__(type) real; if (!real) real = (__typeof__(type))dlsym(RTLD_NEXT, #sym)
+
+/* A library exporting __itt_api_version is a "version 1" collector: ITT's static part (inside
+   libtbb) then looks each API function up by name, for the groups in INTEL_ITTNOTIFY_GROUPS. */
+const char* __itt_api_version(void) { return "pendulum-tuner tsan bridge"; }
+void __itt_sync_acquired(void* addr) { acquire(addr); }
+void __itt_sync_releasing(void* addr) { release(addr); }
+void __itt_sync_prepare(void* addr) { (void)addr; }
+void __itt_sync_cancel(void* addr) { (void)addr; }
+void __itt_sync_destroy(void* addr) { (void)addr; }
+
+/* tbb::detail::r1::allocate(small_object_pool*&, size_t[, execution_data const&]) */
+void* _ZN3tbb6detail2r18allocateERPNS0_2d117small_object_poolEm(void** pool, size_t n) {
+  REAL(_ZN3tbb6detail2r18allocateERPNS0_2d117small_object_poolEm, void* (*)(void**, size_t));
+  void* p = real(pool, n);
+  acquire(p);
+  return p;
+}
+void* _ZN3tbb6detail2r18allocateERPNS0_2d117small_object_poolEmRKNS2_14execution_dataE(void** pool, size_t n, const void* ed) {
+  REAL(_ZN3tbb6detail2r18allocateERPNS0_2d117small_object_poolEmRKNS2_14execution_dataE, void* (*)(void**, size_t, const void*));
+  void* p = real(pool, n, ed);
+  acquire(p);
+  return p;
+}
+/* tbb::detail::r1::deallocate(small_object_pool&, void*, size_t[, execution_data const&]) */
+void _ZN3tbb6detail2r110deallocateERNS0_2d117small_object_poolEPvm(void* pool, void* p, size_t n) {
+  REAL(_ZN3tbb6detail2r110deallocateERNS0_2d117small_object_poolEPvm, void (*)(void*, void*, size_t));
+  release(p);
+  real(pool, p, n);
+}
+void _ZN3tbb6detail2r110deallocateERNS0_2d117small_object_poolEPvmRKNS2_14execution_dataE(void* pool, void* p, size_t n, const void* ed) {
+  REAL(_ZN3tbb6detail2r110deallocateERNS0_2d117small_object_poolEPvmRKNS2_14execution_dataE, void (*)(void*, void*, size_t, const void*));
+  release(p);
+  real(pool, p, n, ed);
+}
+/* tbb::detail::r1::execute_and_wait(task&, task_group_context&, wait_context&, task_group_context&) */
+void _ZN3tbb6detail2r116execute_and_waitERNS0_2d14taskERNS2_18task_group_contextERNS2_12wait_contextES6_(void* t, void* c, void* w, void* wc) {
+  REAL(_ZN3tbb6detail2r116execute_and_waitERNS0_2d14taskERNS2_18task_group_contextERNS2_12wait_contextES6_, void (*)(void*, void*, void*, void*));
+  real(t, c, w, wc);
+  acquire((char*)w + 8);
+}
+/* tbb::detail::r1::wait(wait_context&, task_group_context&) */
+void _ZN3tbb6detail2r14waitERNS0_2d112wait_contextERNS2_18task_group_contextE(void* w, void* c) {
+  REAL(_ZN3tbb6detail2r14waitERNS0_2d112wait_contextERNS2_18task_group_contextE, void (*)(void*, void*));
+  real(w, c);
+  acquire((char*)w + 8);
+}
+C
+  cc -O2 -Wall -shared -fPIC "$1.c" -o "$1.so" -ldl
+}
+
 run_tsan() {
   local t0
   t0=$(date +%s)
-  configure_and_build build-tsan thread ""
-  # Suppressions: see tests/tsan.supp (only races inside the uninstrumented Debian libtbb).
+  configure_and_build build-tsan thread "-DTBB_USE_PROFILING_TOOLS=2"
+  write_itt_bridge "$root/build-tsan/tsan_itt_bridge"
+  if ! grep -q "TBB_VERSION_MAJOR 2021" /usr/include/oneapi/tbb/version.h 2>/dev/null; then
+    echo "sanitize: warning: the ITT bridge was written for oneTBB 2021; check its wrappers" >&2
+  fi
+  export LD_PRELOAD="$root/build-tsan/tsan_itt_bridge.so${LD_PRELOAD:+:$LD_PRELOAD}"
+  export INTEL_LIBITTNOTIFY64="$root/build-tsan/tsan_itt_bridge.so" INTEL_ITTNOTIFY_GROUPS=sync
+  # Suppressions: see tests/tsan.supp (uninstrumented third-party code only).
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=4:suppressions=$root/tests/tsan.supp"
   # The tests that run work on several threads: the TBB cost engine, tuning and the optimisers'
   # thread-count determinism (unit), and the programs with --threads, the compare suite runner
-  # (a TBB arena of runs) and the signal-driven cancel flag (end to end).
-  local threaded='^(CostEngine|BatchCostEngine|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce)\.'
+  # (a TBB arena of runs), the signal-driven cancel flag, and the tuning service (end to end).
+  local threaded='^(CostEngine|BatchCostEngine|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce|Serve|ServeLoad)\.'
   export TUNER_TEST_TIMEOUT_SCALE="$tsan_timeout_scale"
   echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   ctest --test-dir build-tsan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \

@@ -11,7 +11,6 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -51,6 +50,21 @@ struct TempDir {
     std::string path(const std::string& name) const { return dir + "/" + name; }
 };
 
+// The port in the server's "listening on http://127.0.0.1:PORT" line, 0 while there is none.
+// (No std::regex here: libcpp-httplib's own regexes would then run the test binary's TSan-
+// instrumented copies of libstdc++'s matcher templates on objects the uninstrumented library
+// built, and scripts/sanitize.sh's TSan pass would report that as a race.)
+inline int listening_port(const std::string& out) {
+    const std::string prefix = "listening on http://127.0.0.1:";
+    const auto at = out.find(prefix);
+    if (at == std::string::npos) return 0;
+    int port = 0;
+    std::size_t i = at + prefix.size(), digits = 0;
+    for (; i < out.size() && out[i] >= '0' && out[i] <= '9' && digits < 6; ++i, ++digits) port = port * 10 + (out[i] - '0');
+    // a whole number followed by the end of the line (not a line still being written)
+    return digits > 0 && i < out.size() && (out[i] == '\n' || out[i] == '\r' || out[i] == ' ' || out[i] == '/') ? port : 0;
+}
+
 // A running `tuner serve`; the destructor kills it (SIGKILL) if it still runs.
 class Server {
 public:
@@ -77,14 +91,12 @@ public:
             ::execv(argv[0], argv.data());
             ::_exit(127);
         }
-        const std::regex re("listening on http://127\\.0\\.0\\.1:([0-9]+)");
         const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(10));
         while (port_ == 0 && std::chrono::steady_clock::now() < deadline) {
-            std::smatch m;
-            const std::string out = slurp(out_path_);
-            if (std::regex_search(out, m, re)) port_ = std::stoi(m[1]);
-            else if (!running()) break;
-            else std::this_thread::sleep_for(std::chrono::milliseconds(10));
+            port_ = listening_port(slurp(out_path_));
+            if (port_ != 0) break;
+            if (!running()) break;
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
         }
         if (port_ == 0) {
             kill9();
