@@ -2,11 +2,17 @@
 # Builds the libFuzzer targets of tests/fuzz with clang, AddressSanitizer and UndefinedBehavior-
 # Sanitizer in build-fuzz/, then runs each for N seconds (default 30) from its seed corpus.
 #
-#   bash scripts/fuzz.sh          # the CI run: 30 s per target
+#   bash scripts/fuzz.sh          # 30 s per target (.ci/run: FUZZ_SEED=1, 60 s per target)
 #   bash scripts/fuzz.sh 600      # the longer run, before a release or after touching a parser:
 #                                 # 10 minutes per target (about 20 minutes in all)
 #   FUZZ_TARGETS=fuzz_cli bash scripts/fuzz.sh 120     # one target only
+#   FUZZ_SEED=1 bash scripts/fuzz.sh 60                # libFuzzer's -seed (what .ci/run does)
 #
+# FUZZ_SEED fixes libFuzzer's random seed, so that a run is repeatable as far as the targets are
+# deterministic (from the same corpus; a slower machine just stops earlier in the same sequence);
+# without it each run picks its own seed (printed as "Seed:" in the log). .ci/run uses a fixed seed
+# so that CI fails on what a change did, not on the luck of a seed; the longer runs by hand, without
+# FUZZ_SEED, are the ones that explore.
 # Targets: fuzz_scenario (core/scenario.cpp + core/json_reader.cpp, then a rollout of whatever
 # parses) and fuzz_cli (the option parsing and flag checks of simulate, tuner and compare).
 # New interesting inputs go to build-fuzz/corpus/TARGET (the seeds in tests/fuzz/corpus are only
@@ -22,6 +28,14 @@ if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
   exit 2
 fi
 targets=(${FUZZ_TARGETS:-fuzz_scenario fuzz_cli})
+seed_flag=()
+if [ -n "${FUZZ_SEED:-}" ]; then
+  if ! [[ "$FUZZ_SEED" =~ ^[0-9]+$ ]] || [ "$FUZZ_SEED" -lt 1 ]; then
+    echo "fuzz: FUZZ_SEED must be a positive integer" >&2
+    exit 2
+  fi
+  seed_flag=(-seed="$FUZZ_SEED")
+fi
 
 cxx=""
 for c in clang++ clang++-14; do
@@ -39,8 +53,23 @@ cmake -S . -B "$build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDeb
   { cat "$build.configure.log" >&2; exit 1; }
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 
-# halt on the first report; LeakSanitizer stays on (libFuzzer checks for leaks per input too).
-export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:symbolize=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
+# LeakSanitizer needs ptrace-like thread suspension, which some containers forbid (it then aborts
+# the whole run with a fatal error): probe it as scripts/sanitize.sh does, with a program that
+# leaks on purpose, and keep leak detection (libFuzzer checks for leaks per input too) only when
+# that leak is reported.
+leaks=0
+probe="$(mktemp -d)"
+printf '#include <cstdlib>\nint main() { void* volatile p = std::malloc(64); p = nullptr; return 0; }\n' >"$probe/leak.cpp"
+if "$cxx" -fsanitize=address -g "$probe/leak.cpp" -o "$probe/leak" 2>/dev/null &&
+   ! ASAN_OPTIONS=detect_leaks=1 "$probe/leak" 2>"$probe/out" && grep -q "detected memory leaks" "$probe/out"; then
+  leaks=1
+else
+  echo "fuzz: LeakSanitizer does not work here; detect_leaks=0"
+fi
+rm -rf "$probe"
+
+# halt on the first report.
+export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=$leaks:symbolize=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 
 mkdir -p "$build/artifacts"
@@ -62,7 +91,7 @@ for t in "${targets[@]}"; do
   set +e
   "$build/bin/$t" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=2560 -max_len="$max_len" \
     -dict="$dict" -close_fd_mask=3 -print_final_stats=1 -artifact_prefix="$build/artifacts/$t-" \
-    "$work" "$seeds" >"$log" 2>&1
+    -detect_leaks="$leaks" "${seed_flag[@]}" "$work" "$seeds" >"$log" 2>&1
   rc=$?
   set -e
   end=$(date +%s)
