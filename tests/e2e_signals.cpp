@@ -24,7 +24,8 @@ using Json = nlohmann::json;
 
 namespace {
 
-// How long a signalled program may take to stop and write its files (generous for sanitizer builds).
+// How long a signalled program may take to stop and write its files, and to install its handler
+// (both generous; multiplied by TUNER_TEST_TIMEOUT_SCALE, see e2e_support.hpp).
 constexpr double kStopTimeout = 60;
 constexpr double kStartTimeout = 30;
 
@@ -81,7 +82,7 @@ e2e::Finished interrupt(const std::string& program, const std::vector<std::strin
     e2e::Finished r = e2e::finish(p, kStopTimeout);
     const double stop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_TRUE(catching) << program << " never installed a handler for signal " << signal << "\n" << describe(r);
-    EXPECT_FALSE(r.timed_out) << program << " did not stop within " << kStopTimeout << " s of the signal\n" << describe(r);
+    EXPECT_FALSE(r.timed_out) << program << " did not stop within " << e2e::scaled_timeout(kStopTimeout) << " s of the signal\n" << describe(r);
     EXPECT_TRUE(r.exited) << program << " was killed by the signal instead of handling it\n" << describe(r);
     ::testing::Test::RecordProperty("stop_seconds", fmt::format("{:.3f}", stop_s));
     return r;
