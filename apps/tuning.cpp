@@ -55,6 +55,11 @@ TuneRequest build_tune_request(const TuneFlags& f) {
     if (f.threads < 0 || f.threads > 4096) throw UsageError("--threads", fmt::format("must be 0 (all cores) to 4096, got {}", f.threads));
     const auto max_evals = positive("--max-evals", f.max_evals);
     const auto swarm = positive("--swarm", f.swarm);
+    // A swarm is held in memory (positions, velocities, bests): cap it well above any real use
+    // rather than let a typo exhaust memory and end as std::bad_alloc.
+    constexpr std::uint64_t kMaxSwarm = 1'000'000;
+    if (swarm && *swarm > kMaxSwarm)
+        throw UsageError("--swarm", fmt::format("must be at most {}, got {}", kMaxSwarm, *swarm));
     const auto iterations = positive("--iterations", f.iterations);
     req.seed = static_cast<std::uint64_t>(f.seed);
     req.threads = f.threads;

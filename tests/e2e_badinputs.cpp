@@ -178,6 +178,7 @@ std::vector<BadInput> table() {
         {"tuner_time_limit_nan", "tuner", tuner_args({{"--time-limit", "nan"}}), "", "", {"--time-limit"}},
         {"tuner_target_infinite", "tuner", tuner_args({{"--target", "inf"}}), "", "", {"--target", "finite"}},
         {"tuner_swarm_zero", "tuner", tuner_args({{"--swarm", "0"}}), "", "", {"--swarm"}},
+        {"tuner_swarm_huge", "tuner", tuner_args({{"--swarm", "100000000000"}}), "", "", {"--swarm", "at most 1000000"}},
         {"tuner_bounds_non_finite", "tuner", tuner_args({{"--bounds", "c=nan:1"}}), "", "", {"--bounds", "c", "finite"}},
         {"tuner_bounds_inverted", "tuner", tuner_args({{"--bounds", "k1=5:1"}}), "", "", {"--bounds", "k1"}},
         {"tuner_bounds_unknown_gain", "tuner", tuner_args({{"--bounds", "zz=1:2"}}), "", "", {"--bounds", "zz"}},

@@ -186,7 +186,7 @@ void fuzz_tuner(const std::vector<std::string>& words) {
             }
         }
         // A tiny run with the fuzzed settings: the optimisers must cope with any accepted box,
-        // seed, target and swarm (capped: a huge swarm is a known, separate memory issue).
+        // seed, target and swarm (capped at 64 here: a bigger swarm only costs the fuzzer time).
         if (req.settings.swarm && *req.settings.swarm > 64) return kExitOk;
         req.threads = 1;
         req.budget.max_evals = std::min<std::uint64_t>(req.budget.max_evals.value_or(60), 60);
