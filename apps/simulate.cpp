@@ -1,4 +1,5 @@
 // simulate: one closed-loop rollout of a controller with given gains on a scenario (SPEC §7).
+#include <cmath>
 #include <cstdio>
 #include <fmt/format.h>
 
@@ -80,8 +81,13 @@ int main(int argc, char** argv) {
         out += fmt::format("mode        {}, dt {} s, horizon {} s, {} plant(s)\n", mode_name(scenario.mode),
                            scenario.dt, scenario.horizon,
                            std::max<std::size_t>(1, scenario.plant_variants.size()));
-        out += ev.cost ? fmt::format("cost        {:.10g}\n", *ev.cost)
-                       : std::string("cost        null (a simulated plant diverged)\n");
+        if (!ev.cost)
+            out += "cost        null (a simulated plant diverged)\n";
+        else if (!std::isfinite(*ev.cost))
+            out += fmt::format("cost        {} without a divergence: the scenario's weights or reference overflow "
+                               "double precision\n", *ev.cost);
+        else
+            out += fmt::format("cost        {:.10g}\n", *ev.cost);
         if (ev.metrics)
             out += "metrics (nominal plant)\n" + metrics_table(*ev.metrics);
         else

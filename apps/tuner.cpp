@@ -1,5 +1,6 @@
 // tuner: tune a controller's gains on a scenario with one optimiser (SPEC §7).
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -87,8 +88,13 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out, const 
     s += fmt::format("            --gains {:.17g}", r.best_x[0]);
     for (std::size_t i = 1; i < r.best_x.size(); ++i) s += fmt::format(",{:.17g}", r.best_x[i]);
     s += "\n";
-    s += out.best.cost ? fmt::format("best cost   {:.10g}\n", *out.best.cost)
-                       : std::string("best cost   diverged (penalty 1e9): no stabilising gains found\n");
+    if (!out.best.cost)
+        s += "best cost   diverged (penalty 1e9): no stabilising gains found\n";
+    else if (!std::isfinite(*out.best.cost))
+        s += fmt::format("best cost   {} without a divergence: the scenario's weights or reference overflow double "
+                         "precision (penalty 1e9)\n", *out.best.cost);
+    else
+        s += fmt::format("best cost   {:.10g}\n", *out.best.cost);
     s += fmt::format("evaluations {}, wall time {:.3f} s, stopped: {}\n", r.evaluations, r.wall_time_s,
                      opt::stop_reason_name(r.stop_reason));
     if (out.sensitivity) {

@@ -145,7 +145,11 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
     // null when nothing was evaluated, or when even the best gains diverge (the optimiser saw the
     // penalty 1e9 there; `simulate` reports null for the same gains, and so does this).
     const bool diverged = !r.best_x.empty() && !outcome.best.cost;
-    j["best_cost"] = r.best_x.empty() || diverged ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(r.best_cost);
+    // Also null when no plant diverged but the cost overflowed (a badly scaled scenario, e.g. a
+    // weight of 1e307): the optimiser saw the penalty there, which is no cost of these gains.
+    const bool overflowed = outcome.best.cost && !std::isfinite(*outcome.best.cost);
+    j["best_cost"] = r.best_x.empty() || diverged || overflowed ? nlohmann::ordered_json(nullptr)
+                                                                : nlohmann::ordered_json(r.best_cost);
     j["evaluations"] = r.evaluations;
     j["wall_time_s"] = r.wall_time_s;
     j["stop_reason"] = std::string(opt::stop_reason_name(r.stop_reason));

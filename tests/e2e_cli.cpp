@@ -786,3 +786,26 @@ TEST(CliRobustness, OddArgumentsNeverCrash) {
         EXPECT_EQ(r.err.find("terminate called"), std::string::npos) << describe(r);
     }
 }
+
+// A scenario whose cost overflows double precision without any plant diverging (SPEC allows any
+// finite weight): the cost is reported as null, not as a number, and not as a divergence.
+TEST(CliOverflow, CostThatOverflowsIsNullAndNamedNotADivergence) {
+    const std::string dir = e2e::temp_dir();
+    auto s = nlohmann::json::parse(e2e::read_file(e2e::source_path("data/scenarios/paper-nominal.json")));
+    s["cost"] = {{"itae", 1}, {"chattering", 1e307}};  // total variation of u is tens of volts: × 1e307 = inf
+    e2e::write_file(dir + "/s.json", s.dump());
+    const auto sim = e2e::run("simulate", {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992", "--scenario",
+                                           dir + "/s.json", "--json"});
+    ASSERT_EQ(sim.exit_code, 0) << sim.err;
+    const auto j = nlohmann::json::parse(sim.out);
+    EXPECT_TRUE(j["cost"].is_null()) << sim.out;
+    EXPECT_EQ(j["diverged"], false);
+    const auto human = e2e::run("simulate", {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992", "--scenario",
+                                             dir + "/s.json"});
+    EXPECT_NE(human.out.find("without a divergence"), std::string::npos) << human.out;
+    const auto tune = e2e::run("tuner", {"--controller", "stsmc", "--scenario", dir + "/s.json", "--max-evals", "60", "--json"});
+    ASSERT_EQ(tune.exit_code, 0) << tune.err;
+    const auto t = nlohmann::json::parse(tune.out);
+    EXPECT_TRUE(t["best_cost"].is_null()) << tune.out;  // not the 1e9 penalty the optimiser saw
+    EXPECT_EQ(t["diverged"], false);
+}
