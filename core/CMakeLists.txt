@@ -42,7 +42,8 @@ if(TUNER_COMPILER_HAS_MAVX512 AND TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROC
   target_include_directories(tuner_core_avx512 PRIVATE ${PROJECT_SOURCE_DIR})
   # -Wno-maybe-uninitialized: GCC 12's own _mm512_sqrt_pd (reached through stdx::sqrt) trips it
   # (GCC bug 105593, an undefined pass-through operand; fixed in GCC 13). Only this object.
-  target_compile_options(tuner_core_avx512 PRIVATE -mavx512f -mavx512dq -Wno-maybe-uninitialized)
+  target_compile_options(tuner_core_avx512 PRIVATE -mavx512f -mavx512dq
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   target_compile_definitions(tuner_core_avx512 PRIVATE PENDULUM_SIMD_TARGET=avx512
     PENDULUM_BATCH_WIDTH=${TUNER_AVX512_WIDTH})
   target_sources(tuner_core PRIVATE $<TARGET_OBJECTS:tuner_core_avx512>)
