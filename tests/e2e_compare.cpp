@@ -19,22 +19,6 @@ std::string suite_file(const std::string& dir, int seeds, int max_evals, const s
     return path;
 }
 
-// runs.csv without the wall-time column (the only one that may differ between runs)
-std::string without_wall_time(const std::string& csv) {
-    std::istringstream in(csv);
-    std::string line, out;
-    while (std::getline(in, line)) {
-        std::vector<std::string> cells;
-        std::string cell;
-        std::istringstream l(line);
-        while (std::getline(l, cell, ',')) cells.push_back(cell);
-        for (std::size_t i = 0; i < cells.size(); ++i)
-            if (i != 6) out += cells[i] + ",";
-        out += "\n";
-    }
-    return out;
-}
-
 }  // namespace
 
 TEST(CliCompare, ResultsDoNotDependOnTheNumberOfThreads) {
@@ -46,7 +30,7 @@ TEST(CliCompare, ResultsDoNotDependOnTheNumberOfThreads) {
     ASSERT_EQ(b.exit_code, 0) << b.err;
     const std::string ra = e2e::read_file(dir + "/a/runs.csv"), rb = e2e::read_file(dir + "/b/runs.csv");
     EXPECT_EQ(e2e::count_lines(ra), 1u + 2 * 3 * 3);
-    EXPECT_EQ(without_wall_time(ra), without_wall_time(rb));
+    EXPECT_EQ(e2e::csv_without_columns(ra, {"wall_time_s"}), e2e::csv_without_columns(rb, {"wall_time_s"}));
     for (const char* f : {"summary.md", "summary.json", "convergence_paper-nominal_stsmc.gp", "ecdf_paper-load_astsmc.gp"})
         EXPECT_TRUE(e2e::exists(dir + "/a/" + f)) << f;
     EXPECT_TRUE(e2e::exists(dir + "/a/histories/paper-nominal_stsmc__pso_clerc__seed1.csv"));

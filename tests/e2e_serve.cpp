@@ -94,7 +94,8 @@ TEST(Serve, ResultAndHistoryEqualTunerJson) {
 
         const auto hist = c.get(fmt::format("/v1/jobs/{}/history", ids[i]), "text/csv");
         ASSERT_EQ(hist.status, 200);
-        EXPECT_EQ(csv_without_wall_time(hist.body), csv_without_wall_time(slurp(out.path("h.csv"))));
+        EXPECT_EQ(e2e::csv_without_columns(hist.body, {"wall_time_s"}),
+                  e2e::csv_without_columns(slurp(out.path("h.csv")), {"wall_time_s"}));
         const auto hj = c.get(fmt::format("/v1/jobs/{}/history", ids[i]), "application/json").json();
         ASSERT_TRUE(hj.is_object());
         EXPECT_EQ(hj["rows"].size(), std::count(hist.body.begin(), hist.body.end(), '\n') - 1);

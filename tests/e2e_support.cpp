@@ -1,5 +1,6 @@
 #include "e2e_support.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -185,6 +186,27 @@ Finished finish(Process& p, double timeout_s) {
     std::error_code ec;
     std::filesystem::remove_all(p.dir, ec);
     return r;
+}
+
+std::string csv_without_columns(const std::string& csv, const std::vector<std::string>& names) {
+    std::istringstream in(csv);
+    std::string line, out;
+    std::vector<bool> drop;
+    bool header = true;
+    while (std::getline(in, line)) {
+        std::vector<std::string> cells;
+        std::string cell;
+        std::istringstream l(line);
+        while (std::getline(l, cell, ',')) cells.push_back(cell);
+        if (header) {
+            for (const auto& c : cells) drop.push_back(std::find(names.begin(), names.end(), c) != names.end());
+            header = false;
+        }
+        for (std::size_t i = 0; i < cells.size(); ++i)
+            if (i >= drop.size() || !drop[i]) out += cells[i] + ",";
+        out += "\n";
+    }
+    return out;
 }
 
 }  // namespace e2e

@@ -31,6 +31,9 @@ std::string read_file(const std::string& path);
 void write_file(const std::string& path, const std::string& content);
 bool exists(const std::string& path);
 std::size_t count_lines(const std::string& text);
+// A CSV text without the columns whose header cell is one of `names` (the columns that measure
+// time, which are the only ones allowed to differ between two runs of the same work).
+std::string csv_without_columns(const std::string& csv, const std::vector<std::string>& names);
 
 // A program started in the background (for sending it a signal while it runs).
 struct Process {

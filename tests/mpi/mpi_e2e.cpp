@@ -32,28 +32,6 @@ e2e::Run run_mpi(int ranks, const std::vector<std::string>& program_and_args,
     return e2e::run(TUNER_MPIEXEC, mpirun(ranks, program_and_args, env), timeout_s);
 }
 
-// Drops the columns that measure time (the only ones that may differ between two runs).
-std::string without_columns(const std::string& csv, const std::vector<std::string>& names) {
-    std::istringstream in(csv);
-    std::string line, out;
-    std::vector<bool> drop;
-    bool header = true;
-    while (std::getline(in, line)) {
-        std::vector<std::string> cells;
-        std::string cell;
-        std::istringstream l(line);
-        while (std::getline(l, cell, ',')) cells.push_back(cell);
-        if (header) {
-            for (const auto& c : cells) drop.push_back(std::find(names.begin(), names.end(), c) != names.end());
-            header = false;
-        }
-        for (std::size_t i = 0; i < cells.size(); ++i)
-            if (i >= drop.size() || !drop[i]) out += cells[i] + ",";
-        out += "\n";
-    }
-    return out;
-}
-
 std::size_t occurrences(const std::string& text, const std::string& what) {
     std::size_t n = 0;
     for (auto pos = text.find(what); pos != std::string::npos; pos = text.find(what, pos + 1)) ++n;
@@ -88,7 +66,7 @@ void expect_tuner_same_on_ranks(int ranks, std::vector<std::string> args) {
     EXPECT_EQ(a, b);
     const std::string ha = e2e::read_file(dir + "/one.csv"), hb = e2e::read_file(dir + "/many.csv");
     EXPECT_GT(e2e::count_lines(ha), 2u);
-    EXPECT_EQ(without_columns(ha, {"wall_time_s"}), without_columns(hb, {"wall_time_s"}));
+    EXPECT_EQ(e2e::csv_without_columns(ha, {"wall_time_s"}), e2e::csv_without_columns(hb, {"wall_time_s"}));
 }
 
 }  // namespace
@@ -154,12 +132,12 @@ TEST(MpiCompare, TwoRanksWriteTheSameRunsAsOneProcess) {
     ASSERT_EQ(many.exit_code, 0) << many.err;
     const std::string ra = e2e::read_file(dir + "/one/runs.csv"), rb = e2e::read_file(dir + "/many/runs.csv");
     EXPECT_EQ(e2e::count_lines(ra), 1u + 2 * 3 * 3);
-    EXPECT_EQ(without_columns(ra, {"wall_time_s"}), without_columns(rb, {"wall_time_s"}));
+    EXPECT_EQ(e2e::csv_without_columns(ra, {"wall_time_s"}), e2e::csv_without_columns(rb, {"wall_time_s"}));
     // Every history was carried over whole (rank 1 ran the odd-numbered runs).
     for (const char* h : {"paper-nominal_stsmc__pso_clerc__seed2.csv", "tracking_smc__nlopt_LN_SBPLX__seed1.csv",
                           "tracking_smc__nlopt_GN_DIRECT_L__seed3.csv"})
-        EXPECT_EQ(without_columns(e2e::read_file(dir + "/one/histories/" + h), {"wall_time_s"}),
-                  without_columns(e2e::read_file(dir + "/many/histories/" + h), {"wall_time_s"}))
+        EXPECT_EQ(e2e::csv_without_columns(e2e::read_file(dir + "/one/histories/" + h), {"wall_time_s"}),
+                  e2e::csv_without_columns(e2e::read_file(dir + "/many/histories/" + h), {"wall_time_s"}))
             << h;
     EXPECT_TRUE(e2e::exists(dir + "/many/summary.md"));
 }

@@ -238,20 +238,4 @@ inline nlohmann::json comparable(nlohmann::json j) {
     return j;
 }
 
-// History CSV without the wall_time_s column (the third).
-inline std::string csv_without_wall_time(const std::string& csv) {
-    std::stringstream in(csv);
-    std::string line, out;
-    while (std::getline(in, line)) {
-        std::vector<std::string> cells;
-        std::stringstream ls(line);
-        std::string cell;
-        while (std::getline(ls, cell, ',')) cells.push_back(cell);
-        for (std::size_t i = 0; i < cells.size(); ++i)
-            if (i != 2) out += cells[i] + (i + 1 < cells.size() ? "," : "");
-        out += "\n";
-    }
-    return out;
-}
-
 }  // namespace serve_test
