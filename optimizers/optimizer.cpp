@@ -37,11 +37,14 @@ Session::Session(const Problem& problem, const RunOptions& options, std::uint64_
       options_(options),
       max_evals_(max_evals),
       x0_(options.x0),
-      start_(std::chrono::steady_clock::now()) {}
+      start_s_(now_s()) {}
 
-double Session::elapsed_s() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+double Session::now_s() const {
+    if (options_.clock) return options_.clock();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
+
+double Session::elapsed_s() const { return now_s() - start_s_; }
 
 std::uint64_t Session::remaining() const {
     std::uint64_t cap = max_evals_;

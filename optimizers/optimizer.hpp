@@ -58,6 +58,10 @@ struct RunOptions {
     Observer observer;                           // after every history row; keep it cheap
     const std::atomic<bool>* cancel = nullptr;   // set to stop at the next iteration
     std::optional<std::vector<double>> x0;       // a starting point, if the method can use one
+    // Seconds on a monotonic clock, read for the time limit and the history's wall times.
+    // Unset: std::chrono::steady_clock. Tests set it to a simulated clock so that time-limit
+    // rules are checked exactly, whatever the machine's load.
+    std::function<double()> clock;
 };
 
 struct Result {
@@ -132,7 +136,8 @@ private:
     std::uint64_t max_evals_;
     std::optional<std::uint64_t> stage_cap_;
     std::optional<std::vector<double>> x0_;
-    std::chrono::steady_clock::time_point start_;
+    double now_s() const;
+    double start_s_;
     std::uint64_t evaluations_ = 0;
     std::optional<StopReason> stop_;
     std::vector<double> best_x_;

@@ -17,7 +17,6 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 
 double shifted_sphere(std::span<const double> x) {
     double s = 0;
@@ -261,40 +260,63 @@ TEST(OptBudget, ObserverSeesEveryHistoryRow) {
 // ---------------------------------------------------------------------------------------------
 // time_limit
 
-TEST(OptBudget, TimeLimitHoldsWithinOneBatch) {
-    constexpr double kLimit = 0.2, kBatch = 0.020, kSlack = 0.1;
+TEST(OptBudget, TimeLimitStopsAtTheFirstBatchStartingAfterIt) {
+    // A simulated clock, advanced only by the objective (each batch "takes" kBatch), so the
+    // rule is checked exactly whatever the machine's load: the batch starting at k·kBatch runs
+    // if and only if k·kBatch < kLimit. Binary fractions keep the sums exact: 16 batches.
+    constexpr double kLimit = 0.25, kBatch = 1.0 / 64;
+    constexpr std::size_t kExpectedBatches = 16;
     for (const std::string algo : {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
         SCOPED_TRACE(algo);
         Recorder rec;
-        std::vector<double> starts;  // when each batch started, from just before minimize
-        Clock::time_point t0;
+        double now = 1000.0;  // any epoch: only differences count
+        std::vector<double> starts;  // simulated time at which each batch started
         const auto p = box3(rec);
         opt::Problem slow = p;
         slow.objective = [&, inner = p.objective](std::span<const double> x, std::span<double> f) {
-            starts.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-            std::this_thread::sleep_for(std::chrono::duration<double>(kBatch));
+            starts.push_back(now - 1000.0);
+            now += kBatch;
             inner(x, f);
         };
         opt::RunOptions o;
+        o.clock = [&] { return now; };
         o.budget.time_limit_s = kLimit;
-        // Well over the limit if it were ignored (a failure, not a hang): 40 swarms of 30, 40
-        // NLopt evaluations, or 8 swarms then 60 evaluations for the two stages.
+        // Well over the limit if it were ignored: 40 swarms of 30, 40 NLopt evaluations, or
+        // 8 swarms then 60 evaluations for the two stages.
         o.budget.max_evals = algo.find('>') != std::string::npos ? 300 : is_pso_first(algo) ? 40 * 30 : 40;
-        t0 = Clock::now();
         const opt::Result r = opt::make_optimizer(algo)->minimize(slow, o);
-        const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
         EXPECT_EQ(r.stop_reason, opt::StopReason::time_limit) << opt::stop_reason_name(r.stop_reason);
-        EXPECT_LT(wall, kLimit + kBatch + kSlack);
-        EXPECT_LT(r.wall_time_s, kLimit + kBatch + kSlack);
-        EXPECT_GE(r.wall_time_s, kLimit);
-        // No batch started after the limit (measured from just before minimize and inside the
-        // objective, so allow one batch's worth for scheduling on a loaded machine).
-        ASSERT_FALSE(starts.empty());
-        EXPECT_LT(starts.back(), kLimit + kBatch);
-        // At most limit / batch + 1 batches fit; a loaded machine may fit fewer.
-        EXPECT_LE(rec.batches.size(), 11u);
-        EXPECT_GE(rec.batches.size(), 3u);
+        ASSERT_EQ(starts.size(), kExpectedBatches);
+        EXPECT_EQ(rec.batches.size(), kExpectedBatches);
+        for (std::size_t k = 0; k < starts.size(); ++k) EXPECT_EQ(starts[k], static_cast<double>(k) * kBatch);
+        EXPECT_EQ(r.wall_time_s, kLimit);
+        // The history's wall times are the same clock, read after each batch.
+        ASSERT_EQ(r.history.size(), kExpectedBatches);
+        for (std::size_t k = 0; k < r.history.size(); ++k)
+            EXPECT_EQ(r.history[k].wall_time_s, static_cast<double>(k + 1) * kBatch) << "row " << k;
     }
+}
+
+TEST(OptBudget, TimeLimitOnTheRealClockStopsTheRun) {
+    // The default clock: only what load cannot break (the rule fired, no batch started at or
+    // after the limit by the session's own clock, which the history shows).
+    constexpr double kLimit = 0.1;
+    Recorder rec;
+    const auto p = box3(rec);
+    opt::Problem slow = p;
+    slow.objective = [&, inner = p.objective](std::span<const double> x, std::span<double> f) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        inner(x, f);
+    };
+    opt::RunOptions o;
+    o.budget.time_limit_s = kLimit;
+    o.budget.max_evals = 1000 * 30;  // 1000 batches of 10 ms: ten seconds if ignored
+    const opt::Result r = opt::make_optimizer("pso:paper")->minimize(slow, o);
+    EXPECT_EQ(r.stop_reason, opt::StopReason::time_limit);
+    EXPECT_GE(r.wall_time_s, kLimit);
+    ASSERT_GE(r.history.size(), 2u);
+    // Every batch but the last ended before the limit (else the next one would not have started).
+    EXPECT_LT(r.history[r.history.size() - 2].wall_time_s, kLimit);
 }
 
 // ---------------------------------------------------------------------------------------------
