@@ -5,7 +5,7 @@ target_link_libraries(tuner_app_common PUBLIC tuner_core CLI11::CLI11 nlohmann_j
                       spdlog::spdlog fmt::fmt)
 
 add_executable(simulate simulate.cpp)
-target_link_libraries(simulate PRIVATE tuner_app_common)
+target_link_libraries(simulate PRIVATE tuner_suite)
 
 add_library(tuner_tuning STATIC tuning.cpp)
 target_link_libraries(tuner_tuning PUBLIC tuner_app_common tuner_optimizers)
@@ -21,7 +21,7 @@ target_link_libraries(tuner_serve PUBLIC tuner_tuning PkgConfig::CPP_HTTPLIB SQL
 add_executable(tuner tuner.cpp)
 target_link_libraries(tuner PRIVATE tuner_suite tuner_serve)
 
-add_library(tuner_suite STATIC suite.cpp gnuplot.cpp reproduce.cpp mpi_support.cpp)
+add_library(tuner_suite STATIC suite.cpp gnuplot.cpp reproduce.cpp mpi_support.cpp cli_options.cpp)
 target_link_libraries(tuner_suite PUBLIC tuner_tuning)
 # -DWITH_MPI=ON: apps/mpi_support.cpp talks MPI; otherwise it is the one-process stand-in.
 if(WITH_MPI)

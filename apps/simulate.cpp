@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "apps/app_common.hpp"
+#include "apps/cli_options.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/simulator.hpp"
@@ -26,47 +27,30 @@ std::string trajectory_csv(const std::vector<TrajectorySample>& samples) {
 
 int main(int argc, char** argv) {
     CLI::App app{"Simulate one controller with given gains on a scenario and report the SPEC metrics."};
-    std::string controller_name, gains_text, scenario_path = default_scenario_path(), trajectory_path;
-    std::string log_level = "warn";
-    bool as_json = false;
-    // Required, but checked after parsing: CLI11 checks requirements before unknown flags, and a
-    // typo (--controler) deserves its own message.
-    app.add_option("--controller", controller_name, "smc, stsmc or astsmc (required)");
-    app.add_option("--gains", gains_text, "comma-separated gains in SPEC §2 order, e.g. 6.8089,4.9999,3.7992 (required)");
-    app.add_option("--scenario", scenario_path, "scenario JSON file")->capture_default_str();
-    app.add_flag("--json", as_json, "print one JSON object (SPEC §7)");
-    app.add_option("--trajectory", trajectory_path,
-                   "write the nominal plant's trajectory as CSV (t,theta,omega,theta_ref,error,u,s,z,phihat,phi)");
-    app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
+    SimulateOptions o;
+    add_simulate_options(app, o);
 
     init_logging("simulate");
     return run_guarded("simulate", app, argc, argv, [&] {
-        set_log_level(log_level);
-        if (controller_name.empty()) throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
-        if (gains_text.empty()) throw UsageError("--gains", "is required, e.g. --gains 6.8089,4.9999,3.7992");
-        if (app.count("--trajectory") && trajectory_path.empty()) throw UsageError("--trajectory", "empty path");
-        const ControllerKind controller = parse_controller_flag("--controller", controller_name);
-        const std::vector<double> gains = parse_gains_flag("--gains", gains_text, controller);
+        set_log_level(o.log_level);
+        const SimulateInputs in = parse_simulate_flags(app, o);
+        const ControllerKind controller = in.controller;
+        const std::vector<double>& gains = in.gains;
+        const std::string& scenario_path = o.scenario_path;
         const Scenario scenario = load_scenario_flag("--scenario", scenario_path);
-        if (!trajectory_path.empty()) {
-            try {
-                check_writable(trajectory_path);
-            } catch (const InputError& e) {
-                throw UsageError("--trajectory", e.what());
-            }
-        }
+        check_simulate_outputs(o);
 
         const ScenarioEvaluation ev = evaluate_scenario(scenario, controller, gains);
 
-        if (!trajectory_path.empty()) {
+        if (!o.trajectory_path.empty()) {
             std::vector<TrajectorySample> samples;
             rollout(scenario, controller, gains, scenario.plant, &samples);
-            write_file_atomically(trajectory_path, trajectory_csv(samples));
+            write_file_atomically(o.trajectory_path, trajectory_csv(samples));
         }
 
-        if (as_json) {
+        if (o.json) {
             nlohmann::ordered_json j;
-            j["controller"] = std::string(controller_name);
+            j["controller"] = o.controller;
             j["gains"] = gains;
             j["scenario"] = scenario.name;
             j["cost"] = optional_number(ev.cost);
@@ -77,7 +61,7 @@ int main(int argc, char** argv) {
         }
         std::string out;
         out += fmt::format("scenario    {} ({})\n", scenario.name, scenario_path);
-        out += fmt::format("controller  {}  {}\n", controller_name, format_gains(controller, gains));
+        out += fmt::format("controller  {}  {}\n", o.controller, format_gains(controller, gains));
         out += fmt::format("mode        {}, dt {} s, horizon {} s, {} plant(s)\n", mode_name(scenario.mode),
                            scenario.dt, scenario.horizon,
                            std::max<std::size_t>(1, scenario.plant_variants.size()));

@@ -121,9 +121,11 @@ Suite load_suite(const std::string& path) {
         if (seeds.is_array()) {
             for (std::size_t i = 0; i < seeds.size(); ++i) s.seeds.push_back(read_count(r, seeds[i], fmt::format("seeds[{}]", i)));
             if (s.seeds.empty()) r.fail("seeds", "must not be empty");
+            if (s.seeds.size() > kMaxSuiteSeeds) r.fail("seeds", fmt::format("at most {} seeds, got {}", kMaxSuiteSeeds, s.seeds.size()));
         } else {
             const auto n = read_count(r, seeds, "seeds");
             if (n == 0) r.fail("seeds", "must be at least 1");
+            if (n > kMaxSuiteSeeds) r.fail("seeds", fmt::format("must be at most {}, got {}", kMaxSuiteSeeds, n));
             for (std::uint64_t k = 1; k <= n; ++k) s.seeds.push_back(k);
         }
     } else {

@@ -20,6 +20,10 @@ struct SuiteProblem {
     std::vector<double> lower, upper;
 };
 
+// The most seeds a suite may ask for (as "seeds": N or compare --seeds N): beyond any statistics
+// a comparison needs, and small enough that the seed list itself is never a memory problem.
+inline constexpr std::uint64_t kMaxSuiteSeeds = 100000;
+
 struct Suite {
     std::string name, description, source;
     std::vector<SuiteProblem> problems;

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "apps/app_common.hpp"
+#include "apps/cli_options.hpp"
 #include "apps/mpi_support.hpp"
 #include "apps/reproduce.hpp"
 #include "apps/serve_cli.hpp"
@@ -113,40 +114,10 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out, const 
 
 int main(int argc, char** argv) {
     CLI::App app{"Tune controller gains by optimisation (PSO, NLopt) on a pendulum scenario."};
-    std::string algo = "pso", controller_text, scenario_path = default_scenario_path(), history_path, bounds_text;
-    std::string log_level = "warn";
-    // Signed on purpose: CLI11 would wrap "-5" into an unsigned 2^64 - 5.
-    std::int64_t seed = 1;
-    int threads = 0;
-    std::optional<std::int64_t> max_evals_arg, swarm_arg, iterations_arg;
-    std::optional<double> time_limit, target;
-    bool as_json = false, list_algos = false;
-
-    app.add_option("--algo", algo, "optimiser name; see --list-algos")->capture_default_str();
-    app.add_option("--controller", controller_text, "smc, stsmc or astsmc (required)");
-    app.add_option("--scenario", scenario_path, "scenario JSON file")->capture_default_str();
-    app.add_option("--seed", seed, "random seed")->capture_default_str();
-    app.add_option("--threads", threads, "worker threads (0: all cores)")->capture_default_str();
-    app.add_option("--max-evals", max_evals_arg, "evaluation budget (default: the algorithm's own, 3000 for the paper's PSO)");
-    app.add_option("--time-limit", time_limit, "seconds after which no new evaluation starts");
-    app.add_option("--target", target, "stop at the first cost at or below this");
-    app.add_option("--swarm", swarm_arg, "PSO swarm size (default 30)");
-    app.add_option("--iterations", iterations_arg, "PSO iterations (default: max-evals / swarm, else 100)");
-    app.add_option("--bounds", bounds_text, "override the tuning box, e.g. c=1:10,k1=0.1:20");
-    app.add_option("--history", history_path, "write the convergence history (CSV, or JSON for *.json)");
-    app.add_flag("--json", as_json, "print one JSON object (SPEC §7)");
-    app.add_flag("--list-algos", list_algos, "list the optimiser names and exit");
-    app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
-    std::string ioh_dir;
-    app.add_option("--ioh", ioh_dir, "also write the run in IOHprofiler's format into this folder (for IOHanalyzer)");
-
-    ReproduceOptions repro;
-    CLI::App* reproduce = app.add_subcommand("reproduce", "regenerate the paper's Tables 3-5 and Figures 3-12 beside our results");
-    reproduce->add_option("--out", repro.out_dir, "output folder")->capture_default_str();
-    reproduce->add_option("--seeds", repro.seeds, "PSO seeds per problem")->capture_default_str()->check(CLI::PositiveNumber);
-    reproduce->add_option("--max-evals", repro.max_evals, "evaluations per run")->capture_default_str()->check(CLI::PositiveNumber);
-    reproduce->add_option("--threads", repro.threads, "runs at once (0: all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
-    reproduce->add_flag("--quiet", repro.quiet, "print only the report's path");
+    TunerOptions o;
+    add_tuner_options(app, o);
+    const ReproduceOptions& repro = o.repro;
+    CLI::App* const reproduce = o.reproduce;
 
     // The tuning service: `tuner serve` and its clients `submit`, `status`, `fetch` (apps/serve*.cpp).
     const auto service = serve::add_service_commands(app);
@@ -156,11 +127,11 @@ int main(int argc, char** argv) {
     mpi::Phases phases(world, "tuner");
     init_logging("tuner");
     const int rc = run_guarded("tuner", app, argc, argv, [&]() -> int {
-        set_log_level(log_level);
-        if (world.distributed() && (list_algos || !app.get_subcommands().empty()))  // the parsed ones
+        set_log_level(o.log_level);
+        if (world.distributed() && (o.list_algos || !app.get_subcommands().empty()))  // the parsed ones
             throw UsageError("mpirun", "only a tuning run is spread over MPI ranks; run --list-algos, reproduce and "
                                        "the service as one process");
-        if (list_algos) {
+        if (o.list_algos) {
             print_algorithms();
             return kExitOk;
         }
@@ -169,36 +140,15 @@ int main(int argc, char** argv) {
             install_cancel_handlers();
             return signal_exit_code(run_reproduce(repro, cancel_flag()));
         }
-        TuneFlags flags;
-        flags.algo = algo;
-        flags.controller = controller_text;
-        flags.scenario_path = scenario_path;
-        flags.seed = seed;
-        flags.threads = threads;
-        flags.max_evals = max_evals_arg;
-        flags.swarm = swarm_arg;
-        flags.iterations = iterations_arg;
-        flags.time_limit = time_limit;
-        flags.target = target;
-        TuneRequest req = build_tune_request(flags);
+        std::unique_ptr<opt::Optimizer> probe;
+        TuneRequest req = tuner_request(app, o, &probe);
         const auto max_evals = req.budget.max_evals;
-        if (!history_path.empty() || app.count("--history")) {
-            if (history_path.empty()) throw UsageError("--history", "empty path");
-        }
-        apply_bounds_flag("--bounds", bounds_text, req.controller, req.lower, req.upper);
-        const std::unique_ptr<opt::Optimizer> probe = probe_algorithm(req);
         // Output paths are rank 0's business (on a cluster the other ranks may not even see them).
-        if (!history_path.empty() && world.root()) {
+        if (!o.history_path.empty() && world.root()) check_output_flag("--history", o.history_path);
+        if (!o.ioh_dir.empty() && world.root()) {
             try {
-                check_writable(history_path);
-            } catch (const InputError& e) {
-                throw UsageError("--history", e.what());
-            }
-        }
-        if (!ioh_dir.empty() && world.root()) {
-            try {
-                std::filesystem::create_directories(ioh_dir);
-                check_writable(ioh_dir + "/probe");
+                std::filesystem::create_directories(o.ioh_dir);
+                check_writable(o.ioh_dir + "/probe");
             } catch (const std::exception& e) {
                 throw UsageError("--ioh", e.what());
             }
@@ -230,7 +180,7 @@ int main(int argc, char** argv) {
             };
         }
         ProgressLine progress(max_evals.value_or(probe->default_max_evals(controller_info(req.controller).dimension())));
-        spdlog::info("tuning {} on {} with {}", controller_text, req.scenario.name, probe->name());
+        spdlog::info("tuning {} on {} with {}", o.tune.controller, req.scenario.name, probe->name());
         TuneOutcome out = run_tuning(req, [&](const opt::HistoryRow& row) { progress.update(row); }, cancel_flag(),
                                      /*with_sensitivity=*/cancel_signal() == 0, hooks);
         phases.run_done();
@@ -239,12 +189,12 @@ int main(int argc, char** argv) {
             throw std::runtime_error("no evaluation was made (is --time-limit too short?)");
 
         std::optional<std::string> written;
-        if (!history_path.empty()) {
-            write_file_atomically(history_path, opt::history_for_path(out.result, history_path));
-            written = history_path;
+        if (!o.history_path.empty()) {
+            write_file_atomically(o.history_path, opt::history_for_path(out.result, o.history_path));
+            written = o.history_path;
         }
-        if (!ioh_dir.empty()) write_ioh(ioh_dir, req, out.result);
-        if (as_json)
+        if (!o.ioh_dir.empty()) write_ioh(o.ioh_dir, req, out.result);
+        if (o.json)
             std::puts(tune_result_json(req, out, written).dump(2).c_str());
         else
             std::fputs(human_summary(req, out, written).c_str(), stdout);

@@ -86,9 +86,12 @@ std::vector<std::string> compare_args(const std::vector<std::pair<std::string, s
     return with({"--suite", "{in}", "--out", "{out}/report", "--quiet"}, changes);
 }
 
-std::string suite(const std::string& problems, const std::string& algorithms, const std::string& extra = "") {
-    return R"({"name": "bad", "problems": [)" + problems + R"(], "algorithms": [)" + algorithms +
-           R"(], "seeds": 1, "max_evals": 30)" + extra + "}";
+// A suite file; seeds and max_evals are JSON values (each key written once: a repeated key is an
+// error of its own, which would hide the one a case is about).
+std::string suite(const std::string& problems, const std::string& algorithms, const std::string& seeds = "1",
+                  const std::string& max_evals = "30") {
+    return R"({"name": "bad", "problems": [)" + problems + R"(], "algorithms": [)" + algorithms + R"(], "seeds": )" + seeds +
+           R"(, "max_evals": )" + max_evals + "}";
 }
 const std::string kProblem = R"({"controller": "stsmc", "scenario": "paper-nominal"})";
 const std::string kGoodSuite = suite(kProblem, R"("pso:paper")");
@@ -193,16 +196,21 @@ std::vector<BadInput> table() {
          suite(R"({"controller": "pid", "scenario": "paper-nominal"})", R"("pso")"), "", {"--suite", "problems[0].controller", "pid"}},
         {"compare_suite_unknown_algorithm", "compare", compare_args(), suite(kProblem, R"("pso", "nope")"), "",
          {"--suite", "algorithms[1]", "nope"}},
-        {"compare_suite_budget_zero", "compare", compare_args(), suite(kProblem, R"("pso")", R"(, "max_evals": 0)"), "",
-         {"--suite", "max_evals"}},
-        {"compare_suite_seeds_wrong_type", "compare", compare_args(), suite(kProblem, R"("pso")", R"(, "seeds": "five")"), "",
-         {"--suite", "seeds"}},
+        {"compare_suite_budget_zero", "compare", compare_args(), suite(kProblem, R"("pso")", "1", "0"), "",
+         {"--suite", "max_evals", "must be at least 1"}},
+        {"compare_suite_seeds_wrong_type", "compare", compare_args(), suite(kProblem, R"("pso")", R"("five")"), "",
+         {"--suite", "seeds", "whole number"}},
         {"compare_suite_scenario_dt_negative", "compare", compare_args(),
          suite(R"({"controller": "stsmc", "scenario": "{in2}"})", R"("pso")"), scenario(R"("dt": -1)"),
          {"--suite", "{in2}", "dt", "must be > 0"}},
         {"compare_budget_flag_zero", "compare", compare_args({{"--max-evals", "0"}}), kGoodSuite, "", {"--max-evals", "at least 1"}},
         {"compare_budget_flag_negative", "compare", compare_args({{"--max-evals", "-5"}}), kGoodSuite, "", {"--max-evals"}},
         {"compare_seeds_flag_negative", "compare", compare_args({{"--seeds", "-1"}}), kGoodSuite, "", {"--seeds"}},
+        // a seed list the size of the number (1..N) would exhaust memory before the first run
+        {"compare_seeds_flag_huge", "compare", compare_args({{"--seeds", "100000000000"}}), kGoodSuite, "",
+         {"--seeds", "at most 100000"}},
+        {"compare_suite_seeds_huge", "compare", compare_args(), suite(kProblem, R"("pso")", "100000000000"), "",
+         {"--suite", "seeds", "at most 100000"}},
         {"compare_threads_huge", "compare", compare_args({{"--threads", "10000000"}}), kGoodSuite, "", {"--threads", "4096"}},
         {"compare_time_limit_zero", "compare", compare_args({{"--time-limit", "0"}}), kGoodSuite, "", {"--time-limit"}},
         {"compare_out_is_a_file", "compare", compare_args({{"--out", "{in}"}}), kGoodSuite, "", {"--out", "{in}"}},

@@ -15,9 +15,8 @@
 // user would see. Findings: exit code 1 ("failure": an exception that is not a usage error), a
 // crash or sanitizer report, or an uncaught exception.
 //
-// The option declarations are copies of those in apps/simulate.cpp, apps/tuner.cpp and
-// apps/compare.cpp (the programs declare them inside main()); the validation code called after
-// parsing is the apps' own (apps/app_common.cpp, apps/tuning.cpp). Keep the copies in step.
+// The option declarations and the checks after parsing are the programs' own
+// (apps/cli_options.cpp, apps/app_common.cpp, apps/tuning.cpp).
 // Nothing here reads or writes a file: scenarios are parsed from the texts below, output paths
 // are only checked (core/atomic_file.cpp check_writable), --ioh folders are not created.
 #include <CLI/CLI.hpp>
@@ -31,6 +30,7 @@
 #include <vector>
 
 #include "apps/app_common.hpp"
+#include "apps/cli_options.hpp"
 #include "apps/reproduce.hpp"
 #include "apps/tuning.hpp"
 #include "core/atomic_file.hpp"
@@ -78,32 +78,16 @@ int guarded(const std::string& program, CLI::App& app, const std::vector<std::st
 // ---- simulate (apps/simulate.cpp)
 void fuzz_simulate(const std::vector<std::string>& words) {
     CLI::App app{"simulate"};
-    std::string controller_name, gains_text, scenario_path = "data/scenarios/paper-nominal.json", trajectory_path;
-    std::string log_level = "warn";
-    bool as_json = false;
-    app.add_option("--controller", controller_name, "smc, stsmc or astsmc (required)");
-    app.add_option("--gains", gains_text, "comma-separated gains");
-    app.add_option("--scenario", scenario_path, "scenario JSON file")->capture_default_str();
-    app.add_flag("--json", as_json, "print one JSON object (SPEC §7)");
-    app.add_option("--trajectory", trajectory_path, "write the nominal plant's trajectory as CSV");
-    app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
+    SimulateOptions o;
+    o.scenario_path = "fuzz-zoh.json";  // never read: the scenarios above stand in for it
+    add_simulate_options(app, o);
     guarded("simulate", app, words, [&] {
-        set_log_level(log_level);
-        if (controller_name.empty()) throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
-        if (gains_text.empty()) throw UsageError("--gains", "is required, e.g. --gains 6.8089,4.9999,3.7992");
-        if (app.count("--trajectory") && trajectory_path.empty()) throw UsageError("--trajectory", "empty path");
-        const ControllerKind controller = parse_controller_flag("--controller", controller_name);
-        const std::vector<double> gains = parse_gains_flag("--gains", gains_text, controller);
-        if (!trajectory_path.empty()) {
-            try {
-                check_writable(trajectory_path);
-            } catch (const InputError& e) {
-                throw UsageError("--trajectory", e.what());
-            }
-        }
+        set_log_level(o.log_level);
+        const SimulateInputs in = parse_simulate_flags(app, o);
+        check_simulate_outputs(o);
         // Any finite gains: a cost only without divergence, never a crash.
         for (const Scenario* s : {&zoh(), &continuous()}) {
-            const ScenarioEvaluation ev = evaluate_scenario(*s, controller, gains);
+            const ScenarioEvaluation ev = evaluate_scenario(*s, in.controller, in.gains);
             check(ev.diverged == !ev.cost.has_value());
             if (ev.cost) check(!std::isnan(*ev.cost));
         }
@@ -114,74 +98,24 @@ void fuzz_simulate(const std::vector<std::string>& words) {
 // ---- tuner (apps/tuner.cpp)
 void fuzz_tuner(const std::vector<std::string>& words) {
     CLI::App app{"tuner"};
-    std::string algo = "pso", controller_text, scenario_path = "data/scenarios/paper-nominal.json", history_path, bounds_text;
-    std::string log_level = "warn";
-    std::int64_t seed = 1;
-    int threads = 0;
-    std::optional<std::int64_t> max_evals_arg, swarm_arg, iterations_arg;
-    std::optional<double> time_limit, target;
-    bool as_json = false, list_algos = false;
-    app.add_option("--algo", algo, "optimiser name; see --list-algos")->capture_default_str();
-    app.add_option("--controller", controller_text, "smc, stsmc or astsmc (required)");
-    app.add_option("--scenario", scenario_path, "scenario JSON file")->capture_default_str();
-    app.add_option("--seed", seed, "random seed")->capture_default_str();
-    app.add_option("--threads", threads, "worker threads (0: all cores)")->capture_default_str();
-    app.add_option("--max-evals", max_evals_arg, "evaluation budget");
-    app.add_option("--time-limit", time_limit, "seconds after which no new evaluation starts");
-    app.add_option("--target", target, "stop at the first cost at or below this");
-    app.add_option("--swarm", swarm_arg, "PSO swarm size (default 30)");
-    app.add_option("--iterations", iterations_arg, "PSO iterations");
-    app.add_option("--bounds", bounds_text, "override the tuning box, e.g. c=1:10,k1=0.1:20");
-    app.add_option("--history", history_path, "write the convergence history (CSV, or JSON for *.json)");
-    app.add_flag("--json", as_json, "print one JSON object (SPEC §7)");
-    app.add_flag("--list-algos", list_algos, "list the optimiser names and exit");
-    app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
-    std::string ioh_dir;
-    app.add_option("--ioh", ioh_dir, "also write the run in IOHprofiler's format into this folder");
-    ReproduceOptions repro;
-    CLI::App* reproduce = app.add_subcommand("reproduce", "regenerate the paper's tables and figures");
-    reproduce->add_option("--out", repro.out_dir, "output folder")->capture_default_str();
-    reproduce->add_option("--seeds", repro.seeds, "PSO seeds per problem")->capture_default_str()->check(CLI::PositiveNumber);
-    reproduce->add_option("--max-evals", repro.max_evals, "evaluations per run")->capture_default_str()->check(CLI::PositiveNumber);
-    reproduce->add_option("--threads", repro.threads, "runs at once (0: all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
-    reproduce->add_flag("--quiet", repro.quiet, "print only the report's path");
-
+    TunerOptions o;
+    o.tune.scenario_path = "fuzz-zoh.json";
+    add_tuner_options(app, o);
     guarded("tuner", app, words, [&]() -> int {
-        set_log_level(log_level);
-        if (list_algos) return kExitOk;
-        if (reproduce->parsed()) {
-            check(repro.seeds >= 1 && repro.max_evals >= 1 && repro.threads >= 0);
+        set_log_level(o.log_level);
+        if (o.list_algos) return kExitOk;
+        if (o.reproduce->parsed()) {
+            check(o.repro.seeds >= 1 && o.repro.max_evals >= 1 && o.repro.threads >= 0);
             return kExitOk;  // the reproduction itself is minutes of work: not run here
         }
-        TuneFlags flags;
-        flags.algo = algo;
-        flags.controller = controller_text;
-        flags.scenario_path = scenario_path;
-        flags.scenario = zoh();  // parsed already: no file is read
-        flags.seed = seed;
-        flags.threads = threads;
-        flags.max_evals = max_evals_arg;
-        flags.swarm = swarm_arg;
-        flags.iterations = iterations_arg;
-        flags.time_limit = time_limit;
-        flags.target = target;
-        TuneRequest req = build_tune_request(flags);
-        if (!history_path.empty() || app.count("--history")) {
-            if (history_path.empty()) throw UsageError("--history", "empty path");
-        }
-        apply_bounds_flag("--bounds", bounds_text, req.controller, req.lower, req.upper);
-        const std::unique_ptr<opt::Optimizer> probe = probe_algorithm(req);
+        o.tune.scenario = zoh();  // parsed already: no file is read
+        std::unique_ptr<opt::Optimizer> probe;
+        TuneRequest req = tuner_request(app, o, &probe);
         check(probe != nullptr);
-        if (!history_path.empty()) {
+        if (!o.history_path.empty()) check_output_flag("--history", o.history_path);
+        if (!o.ioh_dir.empty()) {
             try {
-                check_writable(history_path);
-            } catch (const InputError& e) {
-                throw UsageError("--history", e.what());
-            }
-        }
-        if (!ioh_dir.empty()) {
-            try {
-                check_writable(ioh_dir + "/probe");  // the tuner creates the folder first; not here
+                check_writable(o.ioh_dir + "/probe");  // the tuner creates the folder first; not here
             } catch (const InputError&) {
             }
         }
@@ -201,39 +135,20 @@ void fuzz_tuner(const std::vector<std::string>& words) {
     });
 }
 
-// ---- compare (apps/compare.cpp): the flags, not the suite file
+// ---- compare (apps/compare.cpp): the flags, applied to a small suite, not a suite file
 void fuzz_compare(const std::vector<std::string>& words) {
     CLI::App app{"compare"};
-    std::string suite_path, out_dir = "compare-out", baseline, write_baseline, log_level = "warn";
-    int threads = 0;
-    std::optional<double> time_limit, tolerance;
-    std::optional<std::int64_t> seeds, max_evals;
-    bool quiet = false;
-    app.add_option("--suite", suite_path, "suite JSON file")->required();
-    app.add_option("--out", out_dir, "output folder")->capture_default_str();
-    app.add_option("--threads", threads, "runs at once (0: all cores)")->capture_default_str()->check(CLI::Range(0, 4096));
-    app.add_option("--time-limit", time_limit, "override the suite's time limit (s)");
-    app.add_option("--seeds", seeds, "override the suite's seeds with 1..N");
-    app.add_option("--max-evals", max_evals, "override the suite's per-run budget");
-    app.add_option("--baseline", baseline, "baseline file");
-    app.add_option("--tolerance", tolerance, "relative tolerance for --baseline");
-    app.add_option("--write-baseline", write_baseline, "record the medians of this run as a baseline file");
-    app.add_flag("--quiet", quiet, "do not print the summary");
-    app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")->capture_default_str();
+    CompareOptions o;
+    add_compare_options(app, o);
     guarded("compare", app, words, [&]() -> int {
-        set_log_level(log_level);
-        if (time_limit && !(*time_limit > 0)) throw UsageError("--time-limit", "must be > 0");
-        if (seeds && *seeds < 1) throw UsageError("--seeds", "must be at least 1");
-        if (max_evals && *max_evals < 1) throw UsageError("--max-evals", "must be at least 1");
-        if (tolerance && !(*tolerance >= 0)) throw UsageError("--tolerance", "must be >= 0");
-        check(threads >= 0 && threads <= 4096);
-        if (!write_baseline.empty()) {
-            try {
-                check_writable(write_baseline);
-            } catch (const InputError& e) {
-                throw UsageError("--write-baseline", e.what());
-            }
-        }
+        set_log_level(o.log_level);
+        Suite suite;
+        suite.seeds = {1, 2, 3};
+        apply_compare_overrides(o, suite);
+        check(!suite.seeds.empty() && suite.max_evals >= 1);
+        if (suite.time_limit) check(*suite.time_limit > 0);
+        check(o.threads >= 0 && o.threads <= 4096);
+        if (!o.write_baseline.empty()) check_output_flag("--write-baseline", o.write_baseline);
         return kExitOk;
     });
 }
