@@ -184,11 +184,22 @@ TEST(BatchRollout, MatchesScalarBitForBitAtThePaperGains) {
             expect_batch_matches_scalar(load(name), kind, controller_info(kind).paper_gains, "paper gains");
 }
 
-TEST(BatchRollout, MatchesScalarBitForBitAt100RandomGainsPerController) {
+// Under AddressSanitizer every 32- and 64-byte vector load and store becomes a library call, and
+// this test alone took 536 s of the sanitizer pass (ctest's limit there is 900 s). The bits are
+// checked at 100 vectors per controller and scenario in the normal build; the sanitizer build is
+// there for memory errors, for which 25 vectors (several full batches and a partial one on every
+// target) suffice.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr std::size_t kRandomVectors = 25;
+#else
+constexpr std::size_t kRandomVectors = 100;
+#endif
+
+TEST(BatchRollout, MatchesScalarBitForBitAtRandomGainsPerController) {
     for (const char* name : kScenarios) {
         const Scenario s = load(name);
         for (ControllerKind kind : kControllers)
-            expect_batch_matches_scalar(s, kind, random_gains(kind, 100, 2024 + static_cast<unsigned>(kind)),
+            expect_batch_matches_scalar(s, kind, random_gains(kind, kRandomVectors, 2024 + static_cast<unsigned>(kind)),
                                         "random gains");
     }
 }
