@@ -1,13 +1,14 @@
 #include "apps/app_common.hpp"
 
+#include <fmt/format.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include <atomic>
 #include <charconv>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "core/errors.hpp"
 
@@ -108,7 +109,9 @@ std::string resolve_data_path(const std::string& relative) {
     return relative;  // the loader then reports it missing
 }
 
-std::string default_scenario_path() { return resolve_data_path("data/scenarios/paper-nominal.json"); }
+std::string default_scenario_path() {
+    return resolve_data_path("data/scenarios/paper-nominal.json");
+}
 
 Scenario load_scenario_flag(const std::string& flag, const std::string& path) {
     if (path.empty()) throw UsageError(flag, "empty path");
@@ -142,7 +145,8 @@ std::vector<double> parse_number_list(const std::string& flag, const std::string
         if (!token.empty() && *first == '+') ++first;
         const auto [ptr, ec] = std::from_chars(first, last, x);
         if (token.empty() || ec != std::errc() || ptr != last)
-            throw UsageError(flag, fmt::format("'{}' (item {}) is not a number", token, out.size() + 1));
+            throw UsageError(flag,
+                             fmt::format("'{}' (item {}) is not a number", token, out.size() + 1));
         out.push_back(x);
         pos = comma + 1;
     }
@@ -166,7 +170,8 @@ nlohmann::ordered_json optional_number(std::optional<double> x) {
 
 nlohmann::ordered_json metrics_json(const Metrics& m) {
     nlohmann::ordered_json j = nlohmann::ordered_json::object();
-    for (Metric metric : kAllMetrics) j[std::string(metric_name(metric))] = optional_number(m.get(metric));
+    for (Metric metric : kAllMetrics)
+        j[std::string(metric_name(metric))] = optional_number(m.get(metric));
     return j;
 }
 
@@ -201,7 +206,9 @@ void init_logging(const std::string& program) {
 void set_log_level(const std::string& level) {
     const auto parsed = spdlog::level::from_str(level);
     if (parsed == spdlog::level::off && level != "off")
-        throw UsageError("--log-level", fmt::format("unknown level '{}' (trace, debug, info, warn, error, off)", level));
+        throw UsageError(
+            "--log-level",
+            fmt::format("unknown level '{}' (trace, debug, info, warn, error, off)", level));
     spdlog::set_level(parsed);
 }
 

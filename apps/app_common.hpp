@@ -22,7 +22,7 @@ inline constexpr int kExitUsage = 2;
 
 // A bad flag or bad input given through a flag. Printed as "PROG: error: FLAG: MESSAGE".
 class UsageError : public std::runtime_error {
-public:
+  public:
     UsageError(const std::string& flag, const std::string& message)
         : std::runtime_error(flag.empty() ? message : flag + ": " + message) {}
 };

@@ -46,7 +46,8 @@ struct TunerOptions {
 void add_tuner_options(CLI::App& app, TunerOptions& o);
 // build_tune_request, the --history and --bounds checks and the algorithm probe, in tuner's
 // order. Output paths are checked by the caller (on an MPI cluster, only rank 0 does).
-TuneRequest tuner_request(const CLI::App& app, const TunerOptions& o, std::unique_ptr<opt::Optimizer>* probe);
+TuneRequest tuner_request(const CLI::App& app, const TunerOptions& o,
+                          std::unique_ptr<opt::Optimizer>* probe);
 
 // ---- compare
 struct CompareOptions {

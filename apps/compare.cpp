@@ -1,9 +1,10 @@
 // compare: run an optimiser comparison suite over seeds and write a statistical report.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include "apps/app_common.hpp"
 #include "apps/cli_options.hpp"
@@ -19,13 +20,16 @@ using namespace pendulum::app;
 namespace {
 
 // Exit codes of compare beyond the common 0/1/2:
-constexpr int kExitSuiteTimeLimit = 3;  // the suite's time limit stopped runs (report still written)
-constexpr int kExitBaseline = 4;        // a median is worse than the o.baseline allows
+constexpr int kExitSuiteTimeLimit =
+    3;                            // the suite's time limit stopped runs (report still written)
+constexpr int kExitBaseline = 4;  // a median is worse than the o.baseline allows
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"Compare optimisers over seeds on controller-tuning problems (a suite file), with statistics and plots."};
+    CLI::App app{
+        "Compare optimisers over seeds on controller-tuning problems (a suite file), with "
+        "statistics and plots."};
     CompareOptions o;
     add_compare_options(app, o);
 
@@ -49,7 +53,8 @@ int main(int argc, char** argv) {
                 throw UsageError("--baseline", e.what());
             }
         }
-        if (!o.write_baseline.empty() && world.root()) check_output_flag("--write-baseline", o.write_baseline);
+        if (!o.write_baseline.empty() && world.root())
+            check_output_flag("--write-baseline", o.write_baseline);
         if (world.root()) {
             try {
                 std::filesystem::create_directories(o.out_dir);
@@ -69,22 +74,26 @@ int main(int argc, char** argv) {
             sharing.owns = [&](std::size_t i) { return mpi::owns_run(world, i); };
             sharing.gather = [&](std::vector<RunRecord>& runs) { mpi::gather_runs(world, runs); };
         }
-        const SuiteRun run = run_suite(suite, o.threads, cancel_flag(), !o.quiet && world.root(), sharing);
+        const SuiteRun run =
+            run_suite(suite, o.threads, cancel_flag(), !o.quiet && world.root(), sharing);
         phases.run_done();
         if (!world.root()) return kExitOk;
         const Summary summary = summarise(run);
         write_report(run, summary, o.out_dir);
         if (!o.quiet) std::fputs(summary.markdown.c_str(), stdout);
-        std::printf("\nreport: %s/summary.md (%zu runs, %.1f s)\n", o.out_dir.c_str(), run.runs.size(), run.wall_time_s);
+        std::printf("\nreport: %s/summary.md (%zu runs, %.1f s)\n", o.out_dir.c_str(),
+                    run.runs.size(), run.wall_time_s);
 
         if (!o.write_baseline.empty()) {
-            write_file_atomically(o.write_baseline, baseline_json(run, o.tolerance.value_or(0.05)).dump(2) + "\n");
+            write_file_atomically(o.write_baseline,
+                                  baseline_json(run, o.tolerance.value_or(0.05)).dump(2) + "\n");
             std::printf("baseline written: %s\n", o.write_baseline.c_str());
         }
         int rc = kExitOk;
         if (!o.baseline.empty()) {
             const auto failures = check_baseline(run, o.baseline, o.tolerance);
-            for (const auto& f : failures) std::fprintf(stderr, "compare: baseline: %s\n", f.c_str());
+            for (const auto& f : failures)
+                std::fprintf(stderr, "compare: baseline: %s\n", f.c_str());
             if (failures.empty())
                 std::printf("baseline %s: every median within tolerance\n", o.baseline.c_str());
             else
@@ -93,8 +102,10 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         if (cancel_signal() != 0) return signal_exit_code(rc);
         if (run.hit_time_limit) {
-            std::fprintf(stderr, "compare: the suite's time limit (%.0f s) stopped runs; the report marks them\n",
-                         suite.time_limit.value_or(0.0));
+            std::fprintf(
+                stderr,
+                "compare: the suite's time limit (%.0f s) stopped runs; the report marks them\n",
+                suite.time_limit.value_or(0.0));
             return kExitSuiteTimeLimit;
         }
         return rc;

@@ -1,9 +1,10 @@
 #include "apps/gnuplot.hpp"
 
-#include <cstdlib>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
+
+#include <cstdlib>
 
 #include "core/atomic_file.hpp"
 
@@ -28,7 +29,8 @@ std::string gp_quote(const std::string& s) {
     return out + "'";
 }
 
-bool render_plot(const std::string& dir, const std::string& name, const std::string& body, int width, int height) {
+bool render_plot(const std::string& dir, const std::string& name, const std::string& body,
+                 int width, int height) {
     const std::string script = fmt::format(
         "# {0}.gp: run `gnuplot {0}.gp` in this folder to redraw {0}.png\n"
         "set terminal pngcairo size {1},{2} enhanced font 'DejaVu Sans,11'\n"
@@ -43,7 +45,8 @@ bool render_plot(const std::string& dir, const std::string& name, const std::str
         spdlog::warn("gnuplot not found: wrote {}/{}.gp but no picture", dir, name);
         return false;
     }
-    const std::string cmd = fmt::format("cd {} && gnuplot {} >/dev/null 2>&1", shell_quote(dir), shell_quote(name + ".gp"));
+    const std::string cmd = fmt::format("cd {} && gnuplot {} >/dev/null 2>&1", shell_quote(dir),
+                                        shell_quote(name + ".gp"));
     const int rc = std::system(cmd.c_str());
     if (rc != 0) {
         spdlog::warn("gnuplot failed on {}/{}.gp (status {})", dir, name, rc);

@@ -1,5 +1,7 @@
 #include "apps/mpi_support.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -7,8 +9,6 @@
 #include <limits>
 #include <stdexcept>
 #include <string_view>
-
-#include <fmt/format.h>
 
 #include "apps/app_common.hpp"
 #include "apps/suite.hpp"
@@ -39,7 +39,7 @@ bool fault_injected(const World& world, const char* phase) {
 namespace {
 
 class Writer {
-public:
+  public:
     void u64(std::uint64_t x) { raw(&x, sizeof x); }
     void f64(double x) { raw(&x, sizeof x); }
     void str(const std::string& s) {
@@ -52,13 +52,13 @@ public:
     }
     std::string take() { return std::move(out_); }
 
-private:
+  private:
     void raw(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
     std::string out_;
 };
 
 class Reader {
-public:
+  public:
     explicit Reader(const std::string& in) : in_(in) {}
     std::uint64_t u64() {
         std::uint64_t x;
@@ -83,12 +83,13 @@ public:
     }
     std::size_t count(std::size_t item) {
         const std::uint64_t n = u64();
-        if (n > (in_.size() - pos_) / item) throw std::runtime_error("MPI: a run record is truncated");
+        if (n > (in_.size() - pos_) / item)
+            throw std::runtime_error("MPI: a run record is truncated");
         return static_cast<std::size_t>(n);
     }
     bool at_end() const { return pos_ == in_.size(); }
 
-private:
+  private:
     void raw(void* p, std::size_t n) {
         if (in_.size() - pos_ < n) throw std::runtime_error("MPI: a run record is truncated");
         std::memcpy(p, in_.data() + pos_, n);
@@ -163,12 +164,14 @@ namespace {
 bool g_initialised_here = false;
 
 void check(int rc, const char* what) {
-    if (rc != MPI_SUCCESS) throw std::runtime_error(fmt::format("MPI: {} failed (error {})", what, rc));
+    if (rc != MPI_SUCCESS)
+        throw std::runtime_error(fmt::format("MPI: {} failed (error {})", what, rc));
 }
 
 int to_int(std::size_t n, const char* what) {
     if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
-        throw std::runtime_error(fmt::format("MPI: {} too large for one message ({} items)", what, n));
+        throw std::runtime_error(
+            fmt::format("MPI: {} too large for one message ({} items)", what, n));
     return static_cast<int>(n);
 }
 
@@ -234,8 +237,8 @@ void Phases::report(int exit_code, const std::string& line) {
             return;
         }
         case Phase::running:
-            std::fprintf(stderr, "%s (rank %d of %d; ending the MPI job)\n", line.c_str(), world_.rank,
-                         world_.size);
+            std::fprintf(stderr, "%s (rank %d of %d; ending the MPI job)\n", line.c_str(),
+                         world_.rank, world_.size);
             std::fflush(stderr);
             MPI_Abort(MPI_COMM_WORLD, exit_code == 0 ? 1 : exit_code);
             std::exit(exit_code);
@@ -245,7 +248,8 @@ void Phases::report(int exit_code, const std::string& line) {
     }
 }
 
-Phases::Phases(const World& world, std::string program) : world_(world), program_(std::move(program)) {
+Phases::Phases(const World& world, std::string program)
+    : world_(world), program_(std::move(program)) {
     if (world_.distributed())
         set_error_reporter([this](int code, const std::string& line) { report(code, line); });
 }
@@ -254,7 +258,8 @@ Phases::~Phases() {
     if (world_.distributed()) set_error_reporter({});
 }
 
-std::vector<double> DistributedEvaluator::evaluate_share(std::span<const double> gains, std::size_t count) {
+std::vector<double> DistributedEvaluator::evaluate_share(std::span<const double> gains,
+                                                         std::size_t count) {
     const auto [begin, end] = share_of(count * engine_.plants(), world_.rank, world_.size);
     const auto per_plant = engine_.evaluate_plant_jobs(gains, count, begin, end);
     // A diverged plant travels as NaN: a real per-plant cost is never NaN (SPEC §3 makes a
@@ -287,8 +292,8 @@ void DistributedEvaluator::evaluate(std::span<const double> gains, std::span<dou
         offsets[static_cast<std::size_t>(r)] = to_int(b, "a share");
     }
     std::vector<double> all(jobs);
-    check(MPI_Gatherv(mine.data(), to_int(mine.size(), "a share"), MPI_DOUBLE, all.data(), counts.data(),
-                      offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD),
+    check(MPI_Gatherv(mine.data(), to_int(mine.size(), "a share"), MPI_DOUBLE, all.data(),
+                      counts.data(), offsets.data(), MPI_DOUBLE, 0, MPI_COMM_WORLD),
           "gather of costs");
     std::vector<std::optional<double>> per_plant(jobs);
     for (std::size_t k = 0; k < jobs; ++k)
@@ -303,13 +308,14 @@ void DistributedEvaluator::serve() {
         if (header[0] == kStop) return;
         const std::size_t count = header[1];
         std::vector<double> batch(count * engine_.dimension());
-        check(MPI_Bcast(batch.data(), to_int(batch.size(), "a batch"), MPI_DOUBLE, 0, MPI_COMM_WORLD),
-              "broadcast of a batch");
+        check(
+            MPI_Bcast(batch.data(), to_int(batch.size(), "a batch"), MPI_DOUBLE, 0, MPI_COMM_WORLD),
+            "broadcast of a batch");
         if (fault_injected(world_, "batch"))
             throw std::runtime_error("injected fault (TUNER_MPI_FAULT) while evaluating a batch");
         const std::vector<double> mine = evaluate_share(batch, count);
-        check(MPI_Gatherv(mine.data(), to_int(mine.size(), "a share"), MPI_DOUBLE, nullptr, nullptr, nullptr,
-                          MPI_DOUBLE, 0, MPI_COMM_WORLD),
+        check(MPI_Gatherv(mine.data(), to_int(mine.size(), "a share"), MPI_DOUBLE, nullptr, nullptr,
+                          nullptr, MPI_DOUBLE, 0, MPI_COMM_WORLD),
               "gather of costs");
     }
 }
@@ -335,7 +341,8 @@ void gather_runs(const World& world, std::vector<RunRecord>& runs) {
         }
     int my_size = to_int(mine.size(), "the run records of a rank");
     std::vector<int> sizes(static_cast<std::size_t>(world.size)), offsets(sizes.size());
-    check(MPI_Gather(&my_size, 1, MPI_INT, sizes.data(), 1, MPI_INT, 0, MPI_COMM_WORLD), "gather of record sizes");
+    check(MPI_Gather(&my_size, 1, MPI_INT, sizes.data(), 1, MPI_INT, 0, MPI_COMM_WORLD),
+          "gather of record sizes");
     std::string all;
     if (world.root()) {
         std::size_t total = 0;
@@ -345,14 +352,15 @@ void gather_runs(const World& world, std::vector<RunRecord>& runs) {
         }
         all.resize(total);
     }
-    check(MPI_Gatherv(mine.data(), my_size, MPI_BYTE, all.data(), sizes.data(), offsets.data(), MPI_BYTE, 0,
-                      MPI_COMM_WORLD),
+    check(MPI_Gatherv(mine.data(), my_size, MPI_BYTE, all.data(), sizes.data(), offsets.data(),
+                      MPI_BYTE, 0, MPI_COMM_WORLD),
           "gather of run records");
     if (!world.root()) return;
     for (int r = 1; r < world.size; ++r) {
         std::size_t pos = static_cast<std::size_t>(offsets[static_cast<std::size_t>(r)]);
         const std::size_t end = pos + static_cast<std::size_t>(sizes[static_cast<std::size_t>(r)]);
-        for (std::size_t i = static_cast<std::size_t>(r); i < runs.size(); i += static_cast<std::size_t>(world.size)) {
+        for (std::size_t i = static_cast<std::size_t>(r); i < runs.size();
+             i += static_cast<std::size_t>(world.size)) {
             std::uint64_t n = 0;
             if (end - pos < sizeof n) throw std::runtime_error("MPI: run records are truncated");
             std::memcpy(&n, all.data() + pos, sizeof n);
@@ -370,11 +378,14 @@ void gather_runs(const World& world, std::vector<RunRecord>& runs) {
 bool built_with_mpi() { return false; }
 World init(int*, char***) { return {}; }
 void finalize() {}
-Phases::Phases(const World& world, std::string program) : world_(world), program_(std::move(program)) {}
+Phases::Phases(const World& world, std::string program)
+    : world_(world), program_(std::move(program)) {}
 Phases::~Phases() = default;
 int Phases::setup_done() { return 0; }
 void Phases::report(int, const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); }
-std::vector<double> DistributedEvaluator::evaluate_share(std::span<const double>, std::size_t) { return {}; }
+std::vector<double> DistributedEvaluator::evaluate_share(std::span<const double>, std::size_t) {
+    return {};
+}
 void DistributedEvaluator::evaluate(std::span<const double> gains, std::span<double> costs) {
     engine_.evaluate(gains, costs);
 }

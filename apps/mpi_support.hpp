@@ -49,7 +49,7 @@ void finalize();
 // The failure protocol above, for one program run. Construct after init(); in a distributed run
 // it routes run_guarded's error line (app_common.hpp) through report().
 class Phases {
-public:
+  public:
     Phases(const World& world, std::string program);
     ~Phases();
     Phases(const Phases&) = delete;
@@ -63,7 +63,7 @@ public:
     // Prints (or not) the error line and, while running, aborts the job.
     void report(int exit_code, const std::string& line);
 
-private:
+  private:
     enum class Phase { setup, running, done };
     World world_;
     std::string program_;
@@ -76,7 +76,7 @@ bool fault_injected(const World& world, const char* phase);
 
 // The distributed batch objective (tuner). Construct on every rank with identical engines.
 class DistributedEvaluator {
-public:
+  public:
     DistributedEvaluator(CostEngine& engine, const World& world) : engine_(engine), world_(world) {}
     // Rank 0: one batch over all ranks; the costs, penalty included, as CostEngine::evaluate.
     void evaluate(std::span<const double> gains, std::span<double> costs);
@@ -85,7 +85,7 @@ public:
     // Rank 0: releases the serving ranks. Call once, after the last evaluate().
     void stop();
 
-private:
+  private:
     std::vector<double> evaluate_share(std::span<const double> gains, std::size_t count);
     CostEngine& engine_;
     World world_;

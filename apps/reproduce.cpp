@@ -1,10 +1,11 @@
 #include "apps/reproduce.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
 
 #include "apps/app_common.hpp"
 #include "apps/gnuplot.hpp"
@@ -19,7 +20,8 @@ namespace pendulum::app {
 
 namespace {
 
-constexpr ControllerKind kControllers[] = {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc};
+constexpr ControllerKind kControllers[] = {ControllerKind::smc, ControllerKind::stsmc,
+                                           ControllerKind::astsmc};
 const char* const kScenarios[] = {"paper-nominal", "paper-load"};
 
 struct PaperTables {
@@ -46,18 +48,22 @@ PaperTables load_paper_tables() {
 std::string trajectory_csv(const std::vector<TrajectorySample>& samples) {
     std::string out = "t,theta,omega,theta_ref,error,u,s,z,phihat,phi\n";
     for (const auto& p : samples)
-        out += fmt::format("{:.6f},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", p.t, p.theta,
-                           p.omega, p.theta_ref, p.error, p.u, p.s, p.z, p.phihat, p.phi);
+        out += fmt::format(
+            "{:.6f},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", p.t,
+            p.theta, p.omega, p.theta_ref, p.error, p.u, p.s, p.z, p.phihat, p.phi);
     return out;
 }
 
 nlohmann::ordered_json trajectory_json(const std::vector<TrajectorySample>& samples) {
     nlohmann::ordered_json j;
-    for (const char* c : {"t", "theta", "omega", "theta_ref", "error", "u", "s", "z", "phihat", "phi"}) j[c] = nlohmann::ordered_json::array();
+    for (const char* c :
+         {"t", "theta", "omega", "theta_ref", "error", "u", "s", "z", "phihat", "phi"})
+        j[c] = nlohmann::ordered_json::array();
     for (const auto& p : samples) {
         j["t"].push_back(p.t), j["theta"].push_back(p.theta), j["omega"].push_back(p.omega);
         j["theta_ref"].push_back(p.theta_ref), j["error"].push_back(p.error), j["u"].push_back(p.u);
-        j["s"].push_back(p.s), j["z"].push_back(p.z), j["phihat"].push_back(p.phihat), j["phi"].push_back(p.phi);
+        j["s"].push_back(p.s), j["z"].push_back(p.z), j["phihat"].push_back(p.phihat),
+            j["phi"].push_back(p.phi);
     }
     return j;
 }
@@ -70,9 +76,11 @@ std::string fmt_opt(std::optional<double> x, const char* spec = "{:.4g}") {
 const RunRecord* median_run(const SuiteRun& run, std::size_t problem, std::size_t algorithm) {
     std::vector<const RunRecord*> rs;
     for (const auto& r : run.runs)
-        if (r.problem == problem && r.algorithm == algorithm && !r.result.history.empty()) rs.push_back(&r);
+        if (r.problem == problem && r.algorithm == algorithm && !r.result.history.empty())
+            rs.push_back(&r);
     if (rs.empty()) return nullptr;
-    std::stable_sort(rs.begin(), rs.end(), [](auto* a, auto* b) { return a->result.best_cost < b->result.best_cost; });
+    std::stable_sort(rs.begin(), rs.end(),
+                     [](auto* a, auto* b) { return a->result.best_cost < b->result.best_cost; });
     return rs[(rs.size() - 1) / 2];
 }
 
@@ -122,14 +130,21 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     report["max_evals"] = o.max_evals;
     report["wall_time_s"] = run.wall_time_s;
     std::string md = "# The paper, reproduced\n\n";
-    md += fmt::format("PSO as the paper's Table 1 (`pso:paper`: 30 particles, C1 = C2 = 2, w = 1.4) with {} evaluations, "
-                      "{} seeds per problem; the *median* run (by final ITAE) is the one reported, with the spread over "
-                      "seeds. Scenarios: `paper-nominal` (Scenario I) and `paper-load` (Scenario II, 0.1 N·m from 1 s); "
-                      "see data/scenarios. Tuning wall time {:.1f} s.\n\n",
-                      o.max_evals, o.seeds, run.wall_time_s);
+    md += fmt::format(
+        "PSO as the paper's Table 1 (`pso:paper`: 30 particles, C1 = C2 = 2, w = 1.4) with {} "
+        "evaluations, "
+        "{} seeds per problem; the *median* run (by final ITAE) is the one reported, with the "
+        "spread over "
+        "seeds. Scenarios: `paper-nominal` (Scenario I) and `paper-load` (Scenario II, 0.1 N·m "
+        "from 1 s); "
+        "see data/scenarios. Tuning wall time {:.1f} s.\n\n",
+        o.max_evals, o.seeds, run.wall_time_s);
 
     // ---- Table 3: gains
-    md += "## Table 3: gains\n\n| controller | gains | paper | found, paper-nominal (median run) | found, paper-load (median run) | final ITAE over seeds, nominal (min – max) | load (min – max) |\n|---|---|---|---|---|---|---|\n";
+    md +=
+        "## Table 3: gains\n\n| controller | gains | paper | found, paper-nominal (median run) | "
+        "found, paper-load (median run) | final ITAE over seeds, nominal (min – max) | load (min – "
+        "max) |\n|---|---|---|---|---|---|---|\n";
     auto table3 = nlohmann::ordered_json::array();
     std::vector<std::vector<double>> found(suite.problems.size());
     for (std::size_t p = 0; p < suite.problems.size(); ++p)
@@ -139,13 +154,17 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         auto spread = [&](std::size_t p) {
             std::vector<double> v;
             for (const auto& r : run.runs)
-                if (r.problem == p && r.algorithm == 0 && !r.result.history.empty()) v.push_back(r.result.best_cost);
+                if (r.problem == p && r.algorithm == 0 && !r.result.history.empty())
+                    v.push_back(r.result.best_cost);
             if (v.empty()) return std::string("–");
-            return fmt::format("{:.4g} – {:.4g}", *std::min_element(v.begin(), v.end()), *std::max_element(v.begin(), v.end()));
+            return fmt::format("{:.4g} – {:.4g}", *std::min_element(v.begin(), v.end()),
+                               *std::max_element(v.begin(), v.end()));
         };
-        md += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", controller_name(c), fmt::join(controller_info(c).gain_names, ", "),
-                          gains_text(paper.gains(c)), found[ci].empty() ? "–" : gains_text(found[ci]),
-                          found[3 + ci].empty() ? "–" : gains_text(found[3 + ci]), spread(ci), spread(3 + ci));
+        md += fmt::format(
+            "| {} | {} | {} | {} | {} | {} | {} |\n", controller_name(c),
+            fmt::join(controller_info(c).gain_names, ", "), gains_text(paper.gains(c)),
+            found[ci].empty() ? "–" : gains_text(found[ci]),
+            found[3 + ci].empty() ? "–" : gains_text(found[3 + ci]), spread(ci), spread(3 + ci));
         table3.push_back({{"controller", std::string(controller_name(c))},
                           {"paper", paper.gains(c)},
                           {"found_nominal", found[ci]},
@@ -154,11 +173,14 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     report["table3"] = table3;
 
     // ---- Tables 4 and 5: transient metrics, paper's numbers beside ours
-    auto metric_table = [&](std::size_t scenario_index, const char* paper_table, const std::string& title,
-                            std::vector<ControllerKind> controllers) {
-        md += fmt::format("\n## {}\n\n| controller | gains | settling time (s): paper | ours | steady-state error (°): paper | ours | "
-                          "RMSE (rad): paper | ours | ITAE | chattering ΣΔu (V) |\n|---|---|---|---|---|---|---|---|---|---|\n",
-                          title);
+    auto metric_table = [&](std::size_t scenario_index, const char* paper_table,
+                            const std::string& title, std::vector<ControllerKind> controllers) {
+        md += fmt::format(
+            "\n## {}\n\n| controller | gains | settling time (s): paper | ours | steady-state "
+            "error (°): paper | ours | "
+            "RMSE (rad): paper | ours | ITAE | chattering ΣΔu (V) "
+            "|\n|---|---|---|---|---|---|---|---|---|---|\n",
+            title);
         auto rows = nlohmann::ordered_json::array();
         for (ControllerKind c : controllers) {
             const std::size_t p = scenario_index * 3 + static_cast<std::size_t>(c);
@@ -168,36 +190,50 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             for (auto& v : variants) {
                 v.ev = evaluate_scenario(sc, c, v.gains);
                 const auto& m = v.ev.metrics;
-                md += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", controller_name(c), v.label,
+                md += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                                  controller_name(c), v.label,
                                   fmt_opt(paper.metric(paper_table, c, "settling_time")),
                                   m ? fmt_opt(m->settling_time, "{:.3f}") : "diverged",
                                   fmt_opt(paper.metric(paper_table, c, "steady_state_error_deg")),
                                   m ? fmt::format("{:.3g}", m->steady_state_error_deg) : "–",
-                                  fmt_opt(paper.metric(paper_table, c, "rmse")), m ? fmt::format("{:.4f}", m->rmse) : "–",
-                                  m ? fmt::format("{:.4g}", m->itae) : "–", m ? fmt::format("{:.4g}", m->chattering) : "–");
-                rows.push_back({{"controller", std::string(controller_name(c))},
-                                {"gains_label", v.label},
-                                {"gains", v.gains},
-                                {"scenario", sc.name},
-                                {"cost", optional_number(v.ev.cost)},
-                                {"metrics", m ? metrics_json(*m) : nlohmann::ordered_json(nullptr)},
-                                {"paper", {{"settling_time", optional_number(paper.metric(paper_table, c, "settling_time"))},
-                                           {"steady_state_error_deg", optional_number(paper.metric(paper_table, c, "steady_state_error_deg"))},
-                                           {"rmse", optional_number(paper.metric(paper_table, c, "rmse"))}}}});
+                                  fmt_opt(paper.metric(paper_table, c, "rmse")),
+                                  m ? fmt::format("{:.4f}", m->rmse) : "–",
+                                  m ? fmt::format("{:.4g}", m->itae) : "–",
+                                  m ? fmt::format("{:.4g}", m->chattering) : "–");
+                rows.push_back(
+                    {{"controller", std::string(controller_name(c))},
+                     {"gains_label", v.label},
+                     {"gains", v.gains},
+                     {"scenario", sc.name},
+                     {"cost", optional_number(v.ev.cost)},
+                     {"metrics", m ? metrics_json(*m) : nlohmann::ordered_json(nullptr)},
+                     {"paper",
+                      {{"settling_time",
+                        optional_number(paper.metric(paper_table, c, "settling_time"))},
+                       {"steady_state_error_deg",
+                        optional_number(paper.metric(paper_table, c, "steady_state_error_deg"))},
+                       {"rmse", optional_number(paper.metric(paper_table, c, "rmse"))}}}});
             }
         }
         return rows;
     };
-    report["table4"] = metric_table(0, "table4_nominal", "Table 4: Scenario I (`paper-nominal`)",
-                                    {ControllerKind::stsmc, ControllerKind::smc, ControllerKind::astsmc});
-    report["table5"] = metric_table(1, "table5_load", "Table 5: Scenario II (`paper-load`)",
-                                    {ControllerKind::astsmc, ControllerKind::stsmc, ControllerKind::smc});
-    md += "\nSettling time: 2 % band of the step; steady-state error: mean |e| over the last 0.5 s (SPEC §4). "
-          "The paper does not state its reference, horizon or load, so its numbers are context, not a target.\n";
+    report["table4"] =
+        metric_table(0, "table4_nominal", "Table 4: Scenario I (`paper-nominal`)",
+                     {ControllerKind::stsmc, ControllerKind::smc, ControllerKind::astsmc});
+    report["table5"] =
+        metric_table(1, "table5_load", "Table 5: Scenario II (`paper-load`)",
+                     {ControllerKind::astsmc, ControllerKind::stsmc, ControllerKind::smc});
+    md +=
+        "\nSettling time: 2 % band of the step; steady-state error: mean |e| over the last 0.5 s "
+        "(SPEC §4). "
+        "The paper does not state its reference, horizon or load, so its numbers are context, not "
+        "a target.\n";
 
     // ---- w = 1.4 against Clerc's constants
-    md += "\n## Does w = 1.4 serve PSO? (`pso:paper` against `pso:clerc`, same seeds and budget)\n\n"
-          "| problem | pso:paper median ITAE | pso:clerc median ITAE | Mann–Whitney p |\n|---|---|---|---|\n";
+    md +=
+        "\n## Does w = 1.4 serve PSO? (`pso:paper` against `pso:clerc`, same seeds and budget)\n\n"
+        "| problem | pso:paper median ITAE | pso:clerc median ITAE | Mann–Whitney p "
+        "|\n|---|---|---|---|\n";
     auto wtable = nlohmann::ordered_json::array();
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
         std::vector<double> a, b;
@@ -207,10 +243,12 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         }
         if (a.empty() || b.empty()) continue;
         const double pval = opt::stats::mann_whitney_u(a, b).p_two_sided;
-        md += fmt::format("| {} | {:.5g} | {:.5g} | {:.3g} |\n", suite.problems[p].id, opt::stats::median(a),
-                          opt::stats::median(b), pval);
-        wtable.push_back({{"problem", suite.problems[p].id}, {"pso_paper_median", opt::stats::median(a)},
-                          {"pso_clerc_median", opt::stats::median(b)}, {"p", pval}});
+        md += fmt::format("| {} | {:.5g} | {:.5g} | {:.3g} |\n", suite.problems[p].id,
+                          opt::stats::median(a), opt::stats::median(b), pval);
+        wtable.push_back({{"problem", suite.problems[p].id},
+                          {"pso_paper_median", opt::stats::median(a)},
+                          {"pso_clerc_median", opt::stats::median(b)},
+                          {"p", pval}});
     }
     report["w_comparison"] = wtable;
 
@@ -218,7 +256,8 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     const std::string data = o.out_dir + "/data";
     for (const auto& r : run.runs)
         if (!r.result.history.empty())
-            write_file_atomically(fmt::format("{}/history_{}_{}_{}_seed{}.csv", data, suite.problems[r.problem].scenario.name,
+            write_file_atomically(fmt::format("{}/history_{}_{}_{}_seed{}.csv", data,
+                                              suite.problems[r.problem].scenario.name,
                                               controller_name(suite.problems[r.problem].controller),
                                               r.algorithm == 0 ? "pso-paper" : "pso-clerc", r.seed),
                                   opt::history_csv(r.result));
@@ -234,12 +273,14 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             std::vector<double> v;
             for (const auto* r : rs)
                 if (i < r->result.history.size()) v.push_back(r->result.history[i].best_cost);
-            csv += fmt::format("{},{:.10g},{:.10g},{:.10g}\n", i + 1, opt::stats::median(v), *std::min_element(v.begin(), v.end()),
+            csv += fmt::format("{},{:.10g},{:.10g},{:.10g}\n", i + 1, opt::stats::median(v),
+                               *std::min_element(v.begin(), v.end()),
                                *std::max_element(v.begin(), v.end()));
         }
-        write_file_atomically(fmt::format("{}/cost_{}_{}.csv", data, suite.problems[p].scenario.name,
-                                          controller_name(suite.problems[p].controller)),
-                              csv);
+        write_file_atomically(
+            fmt::format("{}/cost_{}_{}.csv", data, suite.problems[p].scenario.name,
+                        controller_name(suite.problems[p].controller)),
+            csv);
     }
     auto traj_name = [](const std::string& scenario, ControllerKind c, const char* which) {
         return fmt::format("traj_{}_{}_{}", scenario, controller_name(c), which);
@@ -248,7 +289,8 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
         const auto& prob = suite.problems[p];
         for (const char* which : {"paper", "found"}) {
-            const auto gains = std::string(which) == "paper" ? paper.gains(prob.controller) : found[p];
+            const auto gains =
+                std::string(which) == "paper" ? paper.gains(prob.controller) : found[p];
             if (gains.empty()) continue;
             std::vector<TrajectorySample> samples;
             rollout(prob.scenario, prob.controller, gains, prob.scenario.plant, &samples);
@@ -268,18 +310,24 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     for (std::size_t ci = 0; ci < 3; ++ci) {
         const std::string c(controller_name(kControllers[ci]));
         const std::string body = fmt::format(
-            "set title 'Cost (ITAE) against iteration, {0}: median of {1} seeds, band = min to max' noenhanced\n"
+            "set title 'Cost (ITAE) against iteration, {0}: median of {1} seeds, band = min to "
+            "max' noenhanced\n"
             "set xlabel 'PSO iteration'\nset ylabel 'best ITAE so far (rad s^2)'\nset logscale y\n"
-            "plot 'data/cost_paper-nominal_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb '#1f77b4' fs transparent solid 0.2 notitle, \\\n"
-            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'paper-nominal (Scenario I)', \\\n"
-            "     'data/cost_paper-load_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb '#d62728' fs transparent solid 0.2 notitle, \\\n"
-            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'paper-load (Scenario II)'",
+            "plot 'data/cost_paper-nominal_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
+            "'#1f77b4' fs transparent solid 0.2 notitle, \\\n"
+            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'paper-nominal "
+            "(Scenario I)', \\\n"
+            "     'data/cost_paper-load_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
+            "'#d62728' fs transparent solid 0.2 notitle, \\\n"
+            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'paper-load (Scenario "
+            "II)'",
             c, o.seeds);
         render_plot(o.out_dir, fig_cost[ci], body);
-        figures.push_back({fig_cost[ci], fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
+        figures.push_back(
+            {fig_cost[ci], fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
     }
-    auto response_plot = [&](const std::string& file, const std::string& scenario, std::vector<ControllerKind> cs,
-                             const std::string& caption) {
+    auto response_plot = [&](const std::string& file, const std::string& scenario,
+                             std::vector<ControllerKind> cs, const std::string& caption) {
         std::string th = "plot ", om = "plot ";
         const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
         bool first = true;
@@ -288,59 +336,89 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             for (const char* which : {"paper", "found"}) {
                 const std::string f = "data/" + traj_name(scenario, cs[i], which) + ".csv";
                 if (!fs::exists(o.out_dir + "/" + f)) continue;
-                const std::string style = fmt::format("with lines lw 2 lc rgb '{}' dt {} title '{} ({} gains)'", colours[i],
-                                                      std::string(which) == "paper" ? 1 : 2, c, which);
-                th += fmt::format("{}'{}' skip 1 using 1:($2*180/pi) {}", first ? "" : ", \\\n     ", f, style);
-                om += fmt::format("{}'{}' skip 1 using 1:3 {}", first ? "" : ", \\\n     ", f, style);
+                const std::string style =
+                    fmt::format("with lines lw 2 lc rgb '{}' dt {} title '{} ({} gains)'",
+                                colours[i], std::string(which) == "paper" ? 1 : 2, c, which);
+                th += fmt::format("{}'{}' skip 1 using 1:($2*180/pi) {}",
+                                  first ? "" : ", \\\n     ", f, style);
+                om +=
+                    fmt::format("{}'{}' skip 1 using 1:3 {}", first ? "" : ", \\\n     ", f, style);
                 first = false;
             }
         }
-        th += fmt::format(", \\\n     'data/{}.csv' skip 1 using 1:($4*180/pi) with lines lw 1 lc rgb 'black' dt 3 title 'reference'",
-                          traj_name(scenario, cs[0], "paper"));
+        th += fmt::format(
+            ", \\\n     'data/{}.csv' skip 1 using 1:($4*180/pi) with lines lw 1 lc rgb 'black' dt "
+            "3 title 'reference'",
+            traj_name(scenario, cs[0], "paper"));
         const std::string body = fmt::format(
-            "set multiplot layout 2,1 title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel 'angle θ (deg)'\n{}\n"
+            "set multiplot layout 2,1 title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel "
+            "'angle θ (deg)'\n{}\n"
             "set ylabel 'angular velocity dθ/dt (rad/s)'\n{}\nunset multiplot",
             caption, th, om);
         render_plot(o.out_dir, file, body, 900, 800);
         figures.push_back({file, caption});
     };
-    auto control_plot = [&](const std::string& file, const std::string& scenario, ControllerKind c, const std::string& caption) {
-        std::string body = fmt::format("set title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel 'control u (V)'\nplot ", caption);
-        body += fmt::format("'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#1f77b4' title 'paper gains'",
-                            traj_name(scenario, c, "paper"));
+    auto control_plot = [&](const std::string& file, const std::string& scenario, ControllerKind c,
+                            const std::string& caption) {
+        std::string body = fmt::format(
+            "set title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel 'control u (V)'\nplot ",
+            caption);
+        body += fmt::format(
+            "'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#1f77b4' title 'paper gains'",
+            traj_name(scenario, c, "paper"));
         if (fs::exists(o.out_dir + "/data/" + traj_name(scenario, c, "found") + ".csv"))
-            body += fmt::format(", \\\n     'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#d62728' title 'found gains'",
-                                traj_name(scenario, c, "found"));
+            body += fmt::format(
+                ", \\\n     'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#d62728' title "
+                "'found gains'",
+                traj_name(scenario, c, "found"));
         render_plot(o.out_dir, file, body);
         figures.push_back({file, caption});
     };
-    response_plot("fig06_response_nominal", "paper-nominal", {ControllerKind::smc, ControllerKind::stsmc},
+    response_plot("fig06_response_nominal", "paper-nominal",
+                  {ControllerKind::smc, ControllerKind::stsmc},
                   "Fig 6: Scenario I responses, SMC and STSMC");
-    control_plot("fig07_u_smc_nominal", "paper-nominal", ControllerKind::smc, "Fig 7: control signal, SMC, Scenario I");
-    control_plot("fig08_u_stsmc_nominal", "paper-nominal", ControllerKind::stsmc, "Fig 8: control signal, STSMC, Scenario I");
-    response_plot("fig09_response_load", "paper-load", {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc},
+    control_plot("fig07_u_smc_nominal", "paper-nominal", ControllerKind::smc,
+                 "Fig 7: control signal, SMC, Scenario I");
+    control_plot("fig08_u_stsmc_nominal", "paper-nominal", ControllerKind::stsmc,
+                 "Fig 8: control signal, STSMC, Scenario I");
+    response_plot("fig09_response_load", "paper-load",
+                  {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc},
                   "Fig 9: Scenario II responses under a 0.1 N·m load from 1 s");
-    control_plot("fig10_u_smc_load", "paper-load", ControllerKind::smc, "Fig 10: control signal, SMC, Scenario II");
-    control_plot("fig11_u_stsmc_load", "paper-load", ControllerKind::stsmc, "Fig 11: control signal, STSMC, Scenario II");
-    control_plot("fig11b_u_astsmc_load", "paper-load", ControllerKind::astsmc, "Fig 11b: control signal, ASTSMC, Scenario II");
+    control_plot("fig10_u_smc_load", "paper-load", ControllerKind::smc,
+                 "Fig 10: control signal, SMC, Scenario II");
+    control_plot("fig11_u_stsmc_load", "paper-load", ControllerKind::stsmc,
+                 "Fig 11: control signal, STSMC, Scenario II");
+    control_plot("fig11b_u_astsmc_load", "paper-load", ControllerKind::astsmc,
+                 "Fig 11b: control signal, ASTSMC, Scenario II");
     {
         std::string body =
-            "set title 'Fig 12: disturbance estimate of ASTSMC against the true load, Scenario II' noenhanced\n"
+            "set title 'Fig 12: disturbance estimate of ASTSMC against the true load, Scenario II' "
+            "noenhanced\n"
             "set xlabel 'time (s)'\nset ylabel 'torque (N m)'\nset key bottom right\nplot ";
-        body += fmt::format("'data/{}.csv' skip 1 using 1:10 with lines lw 2 lc rgb 'black' title 'true φ', \\\n", traj_name("paper-load", ControllerKind::astsmc, "paper"));
-        body += fmt::format("     '' skip 1 using 1:9 with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper gains)'");
-        if (fs::exists(o.out_dir + "/data/" + traj_name("paper-load", ControllerKind::astsmc, "found") + ".csv"))
-            body += fmt::format(", \\\n     'data/{}.csv' skip 1 using 1:9 with lines lw 2 lc rgb '#d62728' title 'estimate φ̂ (found gains)'",
-                                traj_name("paper-load", ControllerKind::astsmc, "found"));
+        body += fmt::format(
+            "'data/{}.csv' skip 1 using 1:10 with lines lw 2 lc rgb 'black' title 'true φ', \\\n",
+            traj_name("paper-load", ControllerKind::astsmc, "paper"));
+        body += fmt::format(
+            "     '' skip 1 using 1:9 with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper "
+            "gains)'");
+        if (fs::exists(o.out_dir + "/data/" +
+                       traj_name("paper-load", ControllerKind::astsmc, "found") + ".csv"))
+            body += fmt::format(
+                ", \\\n     'data/{}.csv' skip 1 using 1:9 with lines lw 2 lc rgb '#d62728' title "
+                "'estimate φ̂ (found gains)'",
+                traj_name("paper-load", ControllerKind::astsmc, "found"));
         render_plot(o.out_dir, "fig12_phihat", body);
         figures.push_back({"fig12_phihat", "Fig 12: φ̂ against φ (ASTSMC, Scenario II)"});
     }
-    md += "\n## Figures\n\nEach PNG has its gnuplot script (`.gp`) beside it; the data are in `data/` (CSV, and "
-          "`data/trajectories.json`).\n\n";
+    md +=
+        "\n## Figures\n\nEach PNG has its gnuplot script (`.gp`) beside it; the data are in "
+        "`data/` (CSV, and "
+        "`data/trajectories.json`).\n\n";
     auto figs = nlohmann::ordered_json::array();
     for (const auto& f : figures) {
         md += fmt::format("### {}\n\n![{}]({}.png)\n\n", f.caption, f.caption, f.file);
-        figs.push_back({{"file", f.file + ".png"}, {"script", f.file + ".gp"}, {"caption", f.caption}});
+        figs.push_back(
+            {{"file", f.file + ".png"}, {"script", f.file + ".gp"}, {"caption", f.caption}});
     }
     report["figures"] = figs;
     write_file_atomically(o.out_dir + "/report.md", md);

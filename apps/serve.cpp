@@ -1,6 +1,13 @@
 #include "apps/serve.hpp"
 
+#include <arpa/inet.h>
+#include <fmt/format.h>
 #include <httplib.h>
+#include <netinet/in.h>
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -9,20 +16,13 @@
 #include <ctime>
 #include <deque>
 #include <filesystem>
-#include <fmt/format.h>
 #include <fstream>
 #include <limits>
 #include <map>
 #include <mutex>
 #include <set>
-#include <spdlog/spdlog.h>
 #include <sstream>
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/resource.h>
-#include <sys/socket.h>
 #include <thread>
-#include <unistd.h>
 
 #include "apps/app_common.hpp"
 #include "apps/serve_store.hpp"
@@ -36,7 +36,8 @@ namespace {
 using ojson = nlohmann::ordered_json;
 
 double now_s() {
-    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
 }
 
 ojson iso_time(std::optional<double> t) {
@@ -86,9 +87,12 @@ std::size_t json_nesting(const std::string& text) {
     bool in_string = false, escaped = false;
     for (char ch : text) {
         if (in_string) {
-            if (escaped) escaped = false;
-            else if (ch == '\\') escaped = true;
-            else if (ch == '"') in_string = false;
+            if (escaped)
+                escaped = false;
+            else if (ch == '\\')
+                escaped = true;
+            else if (ch == '"')
+                in_string = false;
         } else if (ch == '"') {
             in_string = true;
         } else if (ch == '[' || ch == '{') {
@@ -101,8 +105,9 @@ std::size_t json_nesting(const std::string& text) {
 }
 constexpr std::size_t kMaxNesting = 64;
 
-const std::vector<std::string> kJobFields = {"controller", "scenario", "algo",       "seed",      "max_evals",
-                                             "time_limit", "target",   "swarm",      "iterations", "bounds"};
+const std::vector<std::string> kJobFields = {"controller", "scenario",   "algo",   "seed",
+                                             "max_evals",  "time_limit", "target", "swarm",
+                                             "iterations", "bounds"};
 
 }  // namespace
 
@@ -119,25 +124,32 @@ JobRequest parse_job_request(const nlohmann::json& body, const std::string& scen
     if (!body.is_object()) throw RequestError{400, "", "body: must be a JSON object"};
     for (const auto& [key, value] : body.items()) {
         if (std::find(kJobFields.begin(), kJobFields.end(), key) == kJobFields.end())
-            throw RequestError{400, key, fmt::format("{}: unknown field (known: {})", key, fmt::join(kJobFields, ", "))};
+            throw RequestError{
+                400, key,
+                fmt::format("{}: unknown field (known: {})", key, fmt::join(kJobFields, ", "))};
     }
     auto present = [&](const char* key) { return body.contains(key) && !body.at(key).is_null(); };
     auto get_string = [&](const char* key) -> std::optional<std::string> {
         if (!present(key)) return std::nullopt;
-        if (!body.at(key).is_string()) throw RequestError{400, key, fmt::format("{}: must be a string", key)};
+        if (!body.at(key).is_string())
+            throw RequestError{400, key, fmt::format("{}: must be a string", key)};
         return body.at(key).get<std::string>();
     };
     auto get_int = [&](const char* key) -> std::optional<std::int64_t> {
         if (!present(key)) return std::nullopt;
         const auto& v = body.at(key);
-        if (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+        if (v.is_number_unsigned() &&
+            v.get<std::uint64_t>() >
+                static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
             throw RequestError{400, key, fmt::format("{}: out of range", key)};
-        if (!v.is_number_integer()) throw RequestError{400, key, fmt::format("{}: must be an integer", key)};
+        if (!v.is_number_integer())
+            throw RequestError{400, key, fmt::format("{}: must be an integer", key)};
         return v.get<std::int64_t>();
     };
     auto get_number = [&](const char* key) -> std::optional<double> {
         if (!present(key)) return std::nullopt;
-        if (!body.at(key).is_number()) throw RequestError{400, key, fmt::format("{}: must be a number", key)};
+        if (!body.at(key).is_number())
+            throw RequestError{400, key, fmt::format("{}: must be a number", key)};
         return body.at(key).get<double>();
     };
 
@@ -156,12 +168,15 @@ JobRequest parse_job_request(const nlohmann::json& body, const std::string& scen
         normalized["scenario"] = body.at("scenario");
     } else {
         if (present("scenario") && !body.at("scenario").is_string())
-            throw RequestError{400, "scenario", "scenario: must be a shipped scenario's name or an inline scenario object"};
+            throw RequestError{
+                400, "scenario",
+                "scenario: must be a shipped scenario's name or an inline scenario object"};
         const std::string name = get_string("scenario").value_or("paper-nominal");
         const auto names = shipped_scenarios(scenario_dir);
         if (std::find(names.begin(), names.end(), name) == names.end())
             throw RequestError{400, "scenario",
-                               fmt::format("scenario: '{}' is not a shipped scenario ({}); give a name or an inline object",
+                               fmt::format("scenario: '{}' is not a shipped scenario ({}); give a "
+                                           "name or an inline object",
                                            name, fmt::join(names, ", "))};
         flags.scenario_path = (std::filesystem::path(scenario_dir) / (name + ".json")).string();
         normalized["scenario"] = name;
@@ -186,7 +201,8 @@ JobRequest parse_job_request(const nlohmann::json& body, const std::string& scen
     JobRequest out;
     try {
         out.tune = app::build_tune_request(flags);
-        app::apply_bounds_flag("--bounds", bounds, out.tune.controller, out.tune.lower, out.tune.upper);
+        app::apply_bounds_flag("--bounds", bounds, out.tune.controller, out.tune.lower,
+                               out.tune.upper);
         out.algorithm = app::probe_algorithm(out.tune)->name();
     } catch (const app::UsageError& e) {
         throw from_usage(e.what());
@@ -212,7 +228,8 @@ struct LiveJob {
 
 std::string gain_names_of(const ojson& request, std::vector<std::string>& names) {
     try {
-        const auto kind = app::parse_controller_flag("--controller", request.value("controller", std::string()));
+        const auto kind =
+            app::parse_controller_flag("--controller", request.value("controller", std::string()));
         names.clear();
         for (const auto& n : controller_info(kind).gain_names) names.emplace_back(n);
     } catch (const std::exception& e) {
@@ -264,7 +281,7 @@ std::string error_body(const std::string& field, const std::string& message) {
 }
 
 class Service {
-public:
+  public:
     Service(const ServeOptions& options, JobStore& store, std::string scenario_dir)
         : options_(options), store_(store), scenario_dir_(std::move(scenario_dir)) {}
 
@@ -310,7 +327,9 @@ public:
         std::lock_guard lk(m_);
         if (stopping_) throw RequestError{503, "", "the server is stopping"};
         if (queue_.size() >= static_cast<std::size_t>(options_.queue_limit))
-            throw RequestError{429, "", fmt::format("queue full ({} jobs waiting); try again later", queue_.size())};
+            throw RequestError{
+                429, "",
+                fmt::format("queue full ({} jobs waiting); try again later", queue_.size())};
         const std::int64_t id = store_.insert(jr.normalized, jr.algorithm, now_s());
         live_[id] = std::make_shared<LiveJob>();
         queue_.push_back(id);
@@ -351,7 +370,7 @@ public:
     }
     int running() const { return running_.load(); }
 
-private:
+  private:
     static void end_live(const std::shared_ptr<LiveJob>& live, const std::string& status) {
         if (!live) return;
         std::lock_guard l(live->m);
@@ -362,9 +381,11 @@ private:
 
     void worker_loop() {
         // Tuning runs below the HTTP threads' priority, so that the API stays responsive while the
-        // jobs keep every core busy. Linux: a thread's nice value is its own, and the TBB workers that
-        // the first job's arena starts from here inherit it (the HTTP threads run no TBB work).
-        if (options_.job_nice > 0) ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), options_.job_nice);
+        // jobs keep every core busy. Linux: a thread's nice value is its own, and the TBB workers
+        // that the first job's arena starts from here inherit it (the HTTP threads run no TBB
+        // work).
+        if (options_.job_nice > 0)
+            ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), options_.job_nice);
         for (;;) {
             std::int64_t id = 0;
             std::shared_ptr<LiveJob> live;
@@ -399,8 +420,8 @@ private:
             const auto rec = store_.get(id);
             if (!rec) throw std::runtime_error("job vanished from the store");
             const JobRequest jr = parse_job_request(rec->request, scenario_dir_);
-            spdlog::info("job {}: {} on {} with {}", id, rec->request.value("controller", ""), jr.tune.scenario.name,
-                         jr.algorithm);
+            spdlog::info("job {}: {} on {} with {}", id, rec->request.value("controller", ""),
+                         jr.tune.scenario.name, jr.algorithm);
             const app::TuneOutcome out = app::run_tuning(
                 jr.tune,
                 [&](const opt::HistoryRow& row) {
@@ -446,7 +467,8 @@ private:
     std::atomic<int> running_{0};
 };
 
-std::string sse_event(const char* event, const ojson& data, std::optional<std::size_t> id = std::nullopt) {
+std::string sse_event(const char* event, const ojson& data,
+                      std::optional<std::size_t> id = std::nullopt) {
     std::string s = fmt::format("event: {}\n", event);
     if (id) s += fmt::format("id: {}\n", *id);
     return s + "data: " + data.dump() + "\n\n";
@@ -470,8 +492,10 @@ std::map<std::string, Asset> load_assets() {
         {"/", "index.html", "text/html; charset=utf-8"},
         {"/assets/app.js", "app.js", "text/javascript; charset=utf-8"},
         {"/assets/app.css", "app.css", "text/css; charset=utf-8"},
-        {"/assets/uPlot.iife.min.js", "node_modules/uplot/dist/uPlot.iife.min.js", "text/javascript; charset=utf-8"},
-        {"/assets/uPlot.min.css", "node_modules/uplot/dist/uPlot.min.css", "text/css; charset=utf-8"},
+        {"/assets/uPlot.iife.min.js", "node_modules/uplot/dist/uPlot.iife.min.js",
+         "text/javascript; charset=utf-8"},
+        {"/assets/uPlot.min.css", "node_modules/uplot/dist/uPlot.min.css",
+         "text/css; charset=utf-8"},
     };
     std::map<std::string, Asset> assets;
     for (const auto& [route, file, type] : files) {
@@ -503,14 +527,18 @@ std::string read_token(const std::string& path) {
     if (!in) throw app::UsageError("--token-file", fmt::format("{}: cannot read", path));
     std::string token;
     std::getline(in, token);
-    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
-    if (token.empty()) throw app::UsageError("--token-file", fmt::format("{}: the first line (the token) is empty", path));
+    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t'))
+        token.pop_back();
+    if (token.empty())
+        throw app::UsageError("--token-file",
+                              fmt::format("{}: the first line (the token) is empty", path));
     return token;
 }
 
 bool same_token(const std::string& a, const std::string& b) {
     unsigned char diff = a.size() == b.size() ? 0 : 1;
-    for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
+    for (std::size_t i = 0; i < a.size(); ++i)
+        diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
     return diff == 0 && !b.empty();
 }
 
@@ -520,13 +548,15 @@ void widen_listen_backlog(int port) {
     for (int fd = 0; fd < 1024; ++fd) {
         int listening = 0;
         socklen_t len = sizeof listening;
-        if (::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening) continue;
+        if (::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening)
+            continue;
         sockaddr_storage addr{};
         socklen_t alen = sizeof addr;
         if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &alen) != 0) continue;
         int p = -1;
         if (addr.ss_family == AF_INET) p = ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
-        if (addr.ss_family == AF_INET6) p = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
+        if (addr.ss_family == AF_INET6)
+            p = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
         if (p == port) ::listen(fd, SOMAXCONN);
     }
 }
@@ -534,16 +564,23 @@ void widen_listen_backlog(int port) {
 }  // namespace
 
 int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
-    if (options.workers < 1) throw app::UsageError("--workers", fmt::format("must be at least 1, got {}", options.workers));
+    if (options.workers < 1)
+        throw app::UsageError("--workers",
+                              fmt::format("must be at least 1, got {}", options.workers));
     if (options.queue_limit < 1)
-        throw app::UsageError("--queue-limit", fmt::format("must be at least 1, got {}", options.queue_limit));
+        throw app::UsageError("--queue-limit",
+                              fmt::format("must be at least 1, got {}", options.queue_limit));
     if (options.port < 0 || options.port > 65535)
         throw app::UsageError("--port", fmt::format("must be 0..65535, got {}", options.port));
     if (options.db.empty()) throw app::UsageError("--db", "empty path");
-    const std::string token = options.token_file.empty() ? std::string() : read_token(options.token_file);
-    const bool loopback = options.bind == "127.0.0.1" || options.bind == "localhost" || options.bind == "::1";
+    const std::string token =
+        options.token_file.empty() ? std::string() : read_token(options.token_file);
+    const bool loopback =
+        options.bind == "127.0.0.1" || options.bind == "localhost" || options.bind == "::1";
     if (!loopback && token.empty())
-        spdlog::warn("serving on {} without --token-file: anyone who reaches this address can submit jobs", options.bind);
+        spdlog::warn(
+            "serving on {} without --token-file: anyone who reaches this address can submit jobs",
+            options.bind);
 
     JobStore store(options.db);
     const std::vector<std::int64_t> queued = store.recover(options.resume);
@@ -556,7 +593,9 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
 
     httplib::Server svr;
     const int threads = options.http_threads;
-    svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+    svr.new_task_queue = [threads] {
+        return new httplib::ThreadPool(static_cast<std::size_t>(threads));
+    };
     // Only SO_REUSEADDR (rebinding over TIME_WAIT): cpp-httplib's default adds SO_REUSEPORT, with
     // which a second server on the same port starts silently and steals half the connections.
     svr.set_socket_options([](socket_t sock) {
@@ -574,7 +613,8 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
         res.status = status;
         res.set_content(j.dump(), "application/json");
     };
-    auto send_error = [](httplib::Response& res, int status, const std::string& field, const std::string& message) {
+    auto send_error = [](httplib::Response& res, int status, const std::string& field,
+                         const std::string& message) {
         res.status = status;
         res.set_content(error_body(field, message), "application/json");
     };
@@ -595,29 +635,33 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
             handler(req, res);
         };
     };
-    svr.set_error_handler(httplib::Server::HandlerWithResponse([&](const httplib::Request&, httplib::Response& res) {
+    svr.set_error_handler(httplib::Server::HandlerWithResponse([&](const httplib::Request&,
+                                                                   httplib::Response& res) {
         if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
         if (res.status == 413)
             send_error(res, 413, "body", "body: larger than 1 MiB");
         else if (res.status == 400)
-            send_error(res, 400, "body", "body: cannot read the request (a POST needs a Content-Length, e.g. curl -d '')");
+            send_error(
+                res, 400, "body",
+                "body: cannot read the request (a POST needs a Content-Length, e.g. curl -d '')");
         else if (res.status == 404)
             send_error(res, 404, "", "no such resource");
         else
             send_error(res, res.status, "", fmt::format("HTTP status {}", res.status));
         return httplib::Server::HandlerResponse::Handled;
     }));
-    svr.set_exception_handler([&](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
-        std::string what = "internal error";
-        try {
-            if (ep) std::rethrow_exception(ep);
-        } catch (const std::exception& e) {
-            what = e.what();
-        } catch (...) {
-        }
-        spdlog::error("request failed: {}", what);
-        send_error(res, 500, "", what);
-    });
+    svr.set_exception_handler(
+        [&](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+            std::string what = "internal error";
+            try {
+                if (ep) std::rethrow_exception(ep);
+            } catch (const std::exception& e) {
+                what = e.what();
+            } catch (...) {
+            }
+            spdlog::error("request failed: {}", what);
+            send_error(res, 500, "", what);
+        });
 
     for (const auto& [route, asset] : assets) {
         svr.Get(route, [&asset = asset](const httplib::Request&, httplib::Response& res) {
@@ -626,156 +670,186 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
         });
     }
 
-    svr.Post("/v1/jobs", guarded([&](const httplib::Request& req, httplib::Response& res) {
-        nlohmann::json body;
-        if (json_nesting(req.body) > kMaxNesting)
-            return send_error(res, 400, "body", fmt::format("body: nested deeper than {} levels", kMaxNesting));
-        try {
-            body = nlohmann::json::parse(req.body);
-        } catch (const nlohmann::json::exception& e) {
-            return send_error(res, 400, "body", "body: invalid JSON: " + strip_json_exception(e.what()));
-        }
-        try {
-            const ojson j = service.submit(body);
-            res.set_header("Location", fmt::format("/v1/jobs/{}", j["id"].get<std::int64_t>()));
-            send_json(res, 201, j);
-        } catch (const RequestError& e) {
-            if (e.status == 429) res.set_header("Retry-After", "1");
-            send_error(res, e.status, e.field, e.message);
-        }
-    }));
+    svr.Post(
+        "/v1/jobs", guarded([&](const httplib::Request& req, httplib::Response& res) {
+            nlohmann::json body;
+            if (json_nesting(req.body) > kMaxNesting)
+                return send_error(res, 400, "body",
+                                  fmt::format("body: nested deeper than {} levels", kMaxNesting));
+            try {
+                body = nlohmann::json::parse(req.body);
+            } catch (const nlohmann::json::exception& e) {
+                return send_error(res, 400, "body",
+                                  "body: invalid JSON: " + strip_json_exception(e.what()));
+            }
+            try {
+                const ojson j = service.submit(body);
+                res.set_header("Location", fmt::format("/v1/jobs/{}", j["id"].get<std::int64_t>()));
+                send_json(res, 201, j);
+            } catch (const RequestError& e) {
+                if (e.status == 429) res.set_header("Retry-After", "1");
+                send_error(res, e.status, e.field, e.message);
+            }
+        }));
 
     svr.Get("/v1/jobs", guarded([&](const httplib::Request& req, httplib::Response& res) {
-        const std::string status = req.get_param_value("status");
-        if (!status.empty() && !is_status(status))
-            return send_error(res, 400, "status",
-                              fmt::format("status: must be one of queued, running, done, failed, cancelled, interrupted; got '{}'", status));
-        std::size_t limit = 100;
-        if (req.has_param("limit")) {
-            const auto v = parse_id(req.get_param_value("limit"));
-            if (!v || *v < 1 || *v > 1000) return send_error(res, 400, "limit", "limit: must be an integer in 1..1000");
-            limit = static_cast<std::size_t>(*v);
-        }
-        ojson jobs = ojson::array();
-        for (const auto& r : store.list(status, limit)) jobs.push_back(job_json(r, false));
-        send_json(res, 200, ojson{{"jobs", std::move(jobs)}});
-    }));
+                const std::string status = req.get_param_value("status");
+                if (!status.empty() && !is_status(status))
+                    return send_error(res, 400, "status",
+                                      fmt::format("status: must be one of queued, running, done, "
+                                                  "failed, cancelled, interrupted; got '{}'",
+                                                  status));
+                std::size_t limit = 100;
+                if (req.has_param("limit")) {
+                    const auto v = parse_id(req.get_param_value("limit"));
+                    if (!v || *v < 1 || *v > 1000)
+                        return send_error(res, 400, "limit",
+                                          "limit: must be an integer in 1..1000");
+                    limit = static_cast<std::size_t>(*v);
+                }
+                ojson jobs = ojson::array();
+                for (const auto& r : store.list(status, limit)) jobs.push_back(job_json(r, false));
+                send_json(res, 200, ojson{{"jobs", std::move(jobs)}});
+            }));
 
-    auto find_job = [&](const httplib::Request& req, httplib::Response& res) -> std::optional<JobRecord> {
+    auto find_job = [&](const httplib::Request& req,
+                        httplib::Response& res) -> std::optional<JobRecord> {
         const auto id = parse_id(req.matches[1]);
         std::optional<JobRecord> rec = id ? store.get(*id) : std::nullopt;
-        if (!rec) send_error(res, 404, "id", fmt::format("id: no job {}", std::string(req.matches[1])));
+        if (!rec)
+            send_error(res, 404, "id", fmt::format("id: no job {}", std::string(req.matches[1])));
         return rec;
     };
 
     svr.Get(R"(/v1/jobs/(\d+))", guarded([&](const httplib::Request& req, httplib::Response& res) {
-        if (const auto rec = find_job(req, res)) send_json(res, 200, job_json(*rec, true));
-    }));
+                if (const auto rec = find_job(req, res)) send_json(res, 200, job_json(*rec, true));
+            }));
 
-    svr.Get(R"(/v1/jobs/(\d+)/history)", guarded([&](const httplib::Request& req, httplib::Response& res) {
-        const auto rec = find_job(req, res);
-        if (!rec) return;
-        opt::Result r;
-        r.algorithm = rec->algorithm;
-        gain_names_of(rec->request, r.names);
-        r.history = store.history(rec->id);
-        if (!r.history.empty()) r.best_x = r.history.back().best_x;
-        const std::string format = req.get_param_value("format");
-        const bool json = format == "json" || (format.empty() && req.get_header_value("Accept").find("json") != std::string::npos);
-        if (!format.empty() && format != "json" && format != "csv")
-            return send_error(res, 400, "format", "format: must be csv or json");
-        if (json)
-            res.set_content(opt::history_json(r), "application/json");
-        else
-            res.set_content(opt::history_csv(r), "text/csv");
-    }));
+    svr.Get(R"(/v1/jobs/(\d+)/history)",
+            guarded([&](const httplib::Request& req, httplib::Response& res) {
+                const auto rec = find_job(req, res);
+                if (!rec) return;
+                opt::Result r;
+                r.algorithm = rec->algorithm;
+                gain_names_of(rec->request, r.names);
+                r.history = store.history(rec->id);
+                if (!r.history.empty()) r.best_x = r.history.back().best_x;
+                const std::string format = req.get_param_value("format");
+                const bool json = format == "json" ||
+                                  (format.empty() && req.get_header_value("Accept").find("json") !=
+                                                         std::string::npos);
+                if (!format.empty() && format != "json" && format != "csv")
+                    return send_error(res, 400, "format", "format: must be csv or json");
+                if (json)
+                    res.set_content(opt::history_json(r), "application/json");
+                else
+                    res.set_content(opt::history_csv(r), "text/csv");
+            }));
 
-    svr.Get(R"(/v1/jobs/(\d+)/events)", guarded([&](const httplib::Request& req, httplib::Response& res) {
-        const auto rec = find_job(req, res);
-        if (!rec) return;
-        res.set_header("Cache-Control", "no-cache");
-        res.set_header("X-Accel-Buffering", "no");
-        auto live = service.live(rec->id);
-        if (!live) {  // ended (or left from before a restart): the stored history, then the end
-            const auto now = store.get(rec->id);
-            std::string body;
-            std::size_t i = 0;
-            for (const auto& row : store.history(rec->id)) body += sse_event("progress", row_json(row), i++);
-            body += sse_event("end", ojson{{"status", now ? now->status : rec->status}});
-            res.set_content(body, "text/event-stream");
-            return;
-        }
-        if (sse_clients.fetch_add(1) >= max_sse) {
-            sse_clients.fetch_sub(1);
-            return send_error(res, 503, "", "too many event streams open; try again later");
-        }
-        auto next = std::make_shared<std::size_t>(0);
-        res.set_chunked_content_provider(
-            "text/event-stream",
-            [live, next, &service](std::size_t, httplib::DataSink& sink) {
-                std::vector<opt::HistoryRow> rows;
-                bool ended = false;
-                std::string status;
-                {
-                    std::unique_lock lk(live->m);
-                    live->cv.wait_for(lk, std::chrono::seconds(1), [&] { return live->rows.size() > *next || live->ended; });
-                    rows.assign(live->rows.begin() + static_cast<std::ptrdiff_t>(*next), live->rows.end());
-                    ended = live->ended;
-                    status = live->status;
-                }
-                std::string out;
-                for (const auto& row : rows) out += sse_event("progress", row_json(row), (*next)++);
-                if (ended) out += sse_event("end", ojson{{"status", status}});
-                if (out.empty()) out = ": keep-alive\n\n";
-                if (!sink.write(out.data(), out.size())) return false;
-                if (ended || service.stopping()) sink.done();
-                return true;
-            },
-            [&sse_clients](bool) { sse_clients.fetch_sub(1); });
-    }));
+    svr.Get(
+        R"(/v1/jobs/(\d+)/events)",
+        guarded([&](const httplib::Request& req, httplib::Response& res) {
+            const auto rec = find_job(req, res);
+            if (!rec) return;
+            res.set_header("Cache-Control", "no-cache");
+            res.set_header("X-Accel-Buffering", "no");
+            auto live = service.live(rec->id);
+            if (!live) {  // ended (or left from before a restart): the stored history, then the end
+                const auto now = store.get(rec->id);
+                std::string body;
+                std::size_t i = 0;
+                for (const auto& row : store.history(rec->id))
+                    body += sse_event("progress", row_json(row), i++);
+                body += sse_event("end", ojson{{"status", now ? now->status : rec->status}});
+                res.set_content(body, "text/event-stream");
+                return;
+            }
+            if (sse_clients.fetch_add(1) >= max_sse) {
+                sse_clients.fetch_sub(1);
+                return send_error(res, 503, "", "too many event streams open; try again later");
+            }
+            auto next = std::make_shared<std::size_t>(0);
+            res.set_chunked_content_provider(
+                "text/event-stream",
+                [live, next, &service](std::size_t, httplib::DataSink& sink) {
+                    std::vector<opt::HistoryRow> rows;
+                    bool ended = false;
+                    std::string status;
+                    {
+                        std::unique_lock lk(live->m);
+                        live->cv.wait_for(lk, std::chrono::seconds(1),
+                                          [&] { return live->rows.size() > *next || live->ended; });
+                        rows.assign(live->rows.begin() + static_cast<std::ptrdiff_t>(*next),
+                                    live->rows.end());
+                        ended = live->ended;
+                        status = live->status;
+                    }
+                    std::string out;
+                    for (const auto& row : rows)
+                        out += sse_event("progress", row_json(row), (*next)++);
+                    if (ended) out += sse_event("end", ojson{{"status", status}});
+                    if (out.empty()) out = ": keep-alive\n\n";
+                    if (!sink.write(out.data(), out.size())) return false;
+                    if (ended || service.stopping()) sink.done();
+                    return true;
+                },
+                [&sse_clients](bool) { sse_clients.fetch_sub(1); });
+        }));
 
-    svr.Post(R"(/v1/jobs/(\d+)/cancel)", guarded([&](const httplib::Request& req, httplib::Response& res) {
-        const auto rec = find_job(req, res);
-        if (!rec) return;
-        const auto status = service.cancel(rec->id);
-        if (!status) {
-            const auto now = store.get(rec->id);
-            return send_error(res, 409, "id", fmt::format("id: job {} has already ended ({})", rec->id, now ? now->status : rec->status));
-        }
-        send_json(res, 202, ojson{{"id", rec->id}, {"status", *status}, {"cancel_requested", true}});
-    }));
+    svr.Post(R"(/v1/jobs/(\d+)/cancel)",
+             guarded([&](const httplib::Request& req, httplib::Response& res) {
+                 const auto rec = find_job(req, res);
+                 if (!rec) return;
+                 const auto status = service.cancel(rec->id);
+                 if (!status) {
+                     const auto now = store.get(rec->id);
+                     return send_error(res, 409, "id",
+                                       fmt::format("id: job {} has already ended ({})", rec->id,
+                                                   now ? now->status : rec->status));
+                 }
+                 send_json(res, 202,
+                           ojson{{"id", rec->id}, {"status", *status}, {"cancel_requested", true}});
+             }));
 
     svr.Get("/v1/health", guarded([&](const httplib::Request&, httplib::Response& res) {
-        send_json(res, 200,
-                  ojson{{"status", "ok"},
-                        {"version", "0.1.0"},
-                        {"workers", options.workers},
-                        {"queue_limit", options.queue_limit},
-                        {"queued", service.queued()},
-                        {"running", service.running()},
-                        {"uptime_s", now_s() - started}});
-    }));
+                send_json(res, 200,
+                          ojson{{"status", "ok"},
+                                {"version", "0.1.0"},
+                                {"workers", options.workers},
+                                {"queue_limit", options.queue_limit},
+                                {"queued", service.queued()},
+                                {"running", service.running()},
+                                {"uptime_s", now_s() - started}});
+            }));
     svr.Get("/v1/algos", guarded([&](const httplib::Request&, httplib::Response& res) {
-        ojson a = ojson::array();
-        for (const auto& x : opt::list_algorithms()) a.push_back({{"name", x.name}, {"summary", x.summary}});
-        send_json(res, 200, ojson{{"algos", std::move(a)}});
-    }));
+                ojson a = ojson::array();
+                for (const auto& x : opt::list_algorithms())
+                    a.push_back({{"name", x.name}, {"summary", x.summary}});
+                send_json(res, 200, ojson{{"algos", std::move(a)}});
+            }));
     svr.Get("/v1/scenarios", guarded([&](const httplib::Request&, httplib::Response& res) {
-        ojson a = ojson::array();
-        for (const auto& name : shipped_scenarios(scenario_dir)) {
-            try {
-                const Scenario s = load_scenario((std::filesystem::path(scenario_dir) / (name + ".json")).string());
-                a.push_back({{"name", name}, {"description", s.description}, {"horizon", s.horizon}, {"dt", s.dt},
-                             {"variants", s.plant_variants.size()}});
-            } catch (const std::exception& e) {
-                a.push_back({{"name", name}, {"error", e.what()}});
-            }
-        }
-        send_json(res, 200, ojson{{"scenarios", std::move(a)}});
-    }));
+                ojson a = ojson::array();
+                for (const auto& name : shipped_scenarios(scenario_dir)) {
+                    try {
+                        const Scenario s = load_scenario(
+                            (std::filesystem::path(scenario_dir) / (name + ".json")).string());
+                        a.push_back({{"name", name},
+                                     {"description", s.description},
+                                     {"horizon", s.horizon},
+                                     {"dt", s.dt},
+                                     {"variants", s.plant_variants.size()}});
+                    } catch (const std::exception& e) {
+                        a.push_back({{"name", name}, {"error", e.what()}});
+                    }
+                }
+                send_json(res, 200, ojson{{"scenarios", std::move(a)}});
+            }));
 
-    const int port = options.port == 0 ? svr.bind_to_any_port(options.bind) : (svr.bind_to_port(options.bind, options.port) ? options.port : -1);
-    if (port < 0) throw std::runtime_error(fmt::format("cannot listen on {}:{}", options.bind, options.port));
+    const int port = options.port == 0
+                         ? svr.bind_to_any_port(options.bind)
+                         : (svr.bind_to_port(options.bind, options.port) ? options.port : -1);
+    if (port < 0)
+        throw std::runtime_error(fmt::format("cannot listen on {}:{}", options.bind, options.port));
     widen_listen_backlog(port);
 
     struct sigaction sa {};
@@ -787,12 +861,14 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
 
     service.start(queued);
     std::thread http([&] { svr.listen_after_bind(); });
-    std::printf("tuner serve: listening on http://%s:%d (db %s, %d worker(s), queue limit %d%s)\n", options.bind.c_str(), port,
-                options.db.c_str(), options.workers, options.queue_limit, token.empty() ? "" : ", token required");
+    std::printf("tuner serve: listening on http://%s:%d (db %s, %d worker(s), queue limit %d%s)\n",
+                options.bind.c_str(), port, options.db.c_str(), options.workers,
+                options.queue_limit, token.empty() ? "" : ", token required");
     std::fflush(stdout);
     if (!queued.empty()) spdlog::info("{} queued job(s) from the store", queued.size());
 
-    while (!g_stop_signal.load() && !(stop && stop->load())) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    while (!g_stop_signal.load() && !(stop && stop->load()))
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
     spdlog::info("stopping");
     service.shutdown();
     svr.stop();

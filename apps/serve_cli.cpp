@@ -1,11 +1,11 @@
 #include "apps/serve_cli.hpp"
 
+#include <fmt/format.h>
 #include <httplib.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -24,9 +24,10 @@ using ojson = nlohmann::ordered_json;
 // Talks to a `tuner serve`; every failure becomes a UsageError (the server refused: exit 2) or a
 // runtime_error (unreachable, bad answer: exit 1).
 class ServiceClient {
-public:
+  public:
     ServiceClient(const std::string& url, const std::string& token_file) : url_(url) {
-        if (url.rfind("http://", 0) != 0) throw app::UsageError("--server", fmt::format("'{}' is not an http:// URL", url));
+        if (url.rfind("http://", 0) != 0)
+            throw app::UsageError("--server", fmt::format("'{}' is not an http:// URL", url));
         std::string rest = url.substr(7);
         while (!rest.empty() && rest.back() == '/') rest.pop_back();
         if (rest.empty() || rest.find('/') != std::string::npos)
@@ -37,11 +38,16 @@ public:
         client_->set_read_timeout(60);
         if (!token_file.empty()) {
             std::ifstream in(token_file);
-            if (!in) throw app::UsageError("--token-file", fmt::format("{}: cannot read", token_file));
+            if (!in)
+                throw app::UsageError("--token-file", fmt::format("{}: cannot read", token_file));
             std::string token;
             std::getline(in, token);
-            while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
-            if (token.empty()) throw app::UsageError("--token-file", fmt::format("{}: the first line (the token) is empty", token_file));
+            while (!token.empty() && (token.back() == '\r' || token.back() == ' '))
+                token.pop_back();
+            if (token.empty())
+                throw app::UsageError(
+                    "--token-file",
+                    fmt::format("{}: the first line (the token) is empty", token_file));
             headers_.emplace("Authorization", "Bearer " + token);
         }
     }
@@ -56,9 +62,11 @@ public:
         return check(client_->Post(path, headers_, body, "application/json"), path);
     }
     ojson get_json(const std::string& path) { return parse(get(path), path); }
-    ojson post_json(const std::string& path, const std::string& body) { return parse(post(path, body), path); }
+    ojson post_json(const std::string& path, const std::string& body) {
+        return parse(post(path, body), path);
+    }
 
-private:
+  private:
     static ojson parse(const std::string& body, const std::string& path) {
         try {
             return ojson::parse(body);
@@ -67,19 +75,24 @@ private:
         }
     }
     std::string check(const httplib::Result& r, const std::string& path) {
-        if (!r) throw std::runtime_error(fmt::format("cannot reach {}{}: {}", url_, path, httplib::to_string(r.error())));
+        if (!r)
+            throw std::runtime_error(
+                fmt::format("cannot reach {}{}: {}", url_, path, httplib::to_string(r.error())));
         if (r->status >= 200 && r->status < 300) return r->body;
         std::string message = fmt::format("HTTP {}", r->status), field;
         try {
             const auto j = nlohmann::json::parse(r->body);
-            if (j.contains("error") && j["error"].is_string()) message = j["error"].get<std::string>();
-            if (j.contains("field") && j["field"].is_string()) field = j["field"].get<std::string>();
+            if (j.contains("error") && j["error"].is_string())
+                message = j["error"].get<std::string>();
+            if (j.contains("field") && j["field"].is_string())
+                field = j["field"].get<std::string>();
         } catch (const std::exception&) {
         }
         if (r->status >= 500) throw std::runtime_error(fmt::format("server: {}", message));
         // "max_evals: must be at least 1" → "--max-evals: must be at least 1", as tuner says it.
-        if (!field.empty() && message.rfind(field + ": ", 0) == 0 && field.find_first_of(".[ ") == std::string::npos &&
-            field != "body" && field != "id" && field != "Authorization") {
+        if (!field.empty() && message.rfind(field + ": ", 0) == 0 &&
+            field.find_first_of(".[ ") == std::string::npos && field != "body" && field != "id" &&
+            field != "Authorization") {
             std::string flag = "--" + field;
             for (char& c : flag)
                 if (c == '_') c = '-';
@@ -106,13 +119,17 @@ ojson job_body(const ClientJobFlags& f) {
             try {
                 body["scenario"] = ojson::parse(s.str());
             } catch (const nlohmann::json::exception& e) {
-                throw app::UsageError("--scenario", fmt::format("{}: invalid JSON: {}", f.scenario, e.what()));
+                throw app::UsageError("--scenario",
+                                      fmt::format("{}: invalid JSON: {}", f.scenario, e.what()));
             }
         } else {
             std::string name = std::filesystem::path(f.scenario).filename().string();
             if (name.size() > 5 && name.ends_with(".json")) name.resize(name.size() - 5);
             if (f.scenario.find('/') != std::string::npos || f.scenario.ends_with(".json"))
-                throw app::UsageError("--scenario", fmt::format("{}: no such file (give a file or a shipped scenario's name)", f.scenario));
+                throw app::UsageError(
+                    "--scenario",
+                    fmt::format("{}: no such file (give a file or a shipped scenario's name)",
+                                f.scenario));
             body["scenario"] = name;
         }
     }
@@ -135,12 +152,16 @@ std::string job_path(const std::string& id) {
 
 int print_result(const ojson& job) {
     const std::string status = job.value("status", "");
-    if (job.contains("result") && !job["result"].is_null()) std::puts(job["result"].dump(2).c_str());
+    if (job.contains("result") && !job["result"].is_null())
+        std::puts(job["result"].dump(2).c_str());
     std::fflush(stdout);
     if (status == "done") return app::kExitOk;
-    std::fprintf(stderr, "tuner: failure: job %lld is %s%s%s\n", static_cast<long long>(job.value("id", 0LL)), status.c_str(),
+    std::fprintf(stderr, "tuner: failure: job %lld is %s%s%s\n",
+                 static_cast<long long>(job.value("id", 0LL)), status.c_str(),
                  job.contains("error") && job["error"].is_string() ? ": " : "",
-                 job.contains("error") && job["error"].is_string() ? job["error"].get<std::string>().c_str() : "");
+                 job.contains("error") && job["error"].is_string()
+                     ? job["error"].get<std::string>().c_str()
+                     : "");
     return app::kExitFailure;
 }
 
@@ -149,34 +170,46 @@ int print_result(const ojson& job) {
 std::unique_ptr<ServiceCommands> add_service_commands(CLI::App& app) {
     auto c = std::make_unique<ServiceCommands>();
     auto& o = c->serve_options;
-    c->serve = app.add_subcommand("serve", "run the tuning service (HTTP jobs, SQLite job store, dashboard)");
-    c->serve->add_option("--bind", o.bind, "address to listen on (loopback by default)")->capture_default_str();
-    c->serve->add_option("--port", o.port, "TCP port (0: any free port, printed on stdout)")->capture_default_str();
+    c->serve = app.add_subcommand(
+        "serve", "run the tuning service (HTTP jobs, SQLite job store, dashboard)");
+    c->serve->add_option("--bind", o.bind, "address to listen on (loopback by default)")
+        ->capture_default_str();
+    c->serve->add_option("--port", o.port, "TCP port (0: any free port, printed on stdout)")
+        ->capture_default_str();
     c->serve->add_option("--db", o.db, "SQLite job store")->capture_default_str();
     c->serve->add_option("--workers", o.workers, "jobs run at once")->capture_default_str();
-    c->serve->add_option("--queue-limit", o.queue_limit, "jobs waiting at most (more: 429)")->capture_default_str();
-    c->serve->add_option("--token-file", o.token_file, "require Authorization: Bearer <first line of this file>");
-    c->serve->add_flag("--resume", o.resume, "run the jobs a crash or stop interrupted again (same seed, same result)");
-    c->serve->add_option("--log-level", c->serve_log_level, "trace, debug, info, warn, error, off")->capture_default_str();
+    c->serve->add_option("--queue-limit", o.queue_limit, "jobs waiting at most (more: 429)")
+        ->capture_default_str();
+    c->serve->add_option("--token-file", o.token_file,
+                         "require Authorization: Bearer <first line of this file>");
+    c->serve->add_flag("--resume", o.resume,
+                       "run the jobs a crash or stop interrupted again (same seed, same result)");
+    c->serve->add_option("--log-level", c->serve_log_level, "trace, debug, info, warn, error, off")
+        ->capture_default_str();
 
     auto client_options = [&](CLI::App* sub) {
         sub->add_option("--server", c->server, "the service's URL")->capture_default_str();
-        sub->add_option("--token-file", c->token_file, "send Authorization: Bearer <first line of this file>");
+        sub->add_option("--token-file", c->token_file,
+                        "send Authorization: Bearer <first line of this file>");
     };
-    c->submit = app.add_subcommand("submit", "submit a tuning job to a `tuner serve` (the tuner's flags)");
+    c->submit =
+        app.add_subcommand("submit", "submit a tuning job to a `tuner serve` (the tuner's flags)");
     client_options(c->submit);
     auto& j = c->job;
     c->submit->add_option("--controller", j.controller, "smc, stsmc or astsmc (required)");
     c->submit->add_option("--algo", j.algo, "optimiser name (default pso)");
-    c->submit->add_option("--scenario", j.scenario, "a local scenario file (sent inline) or a shipped scenario's name");
+    c->submit->add_option("--scenario", j.scenario,
+                          "a local scenario file (sent inline) or a shipped scenario's name");
     c->submit->add_option("--seed", j.seed, "random seed (default 1)");
     c->submit->add_option("--max-evals", j.max_evals, "evaluation budget");
-    c->submit->add_option("--time-limit", j.time_limit, "seconds after which no new evaluation starts");
+    c->submit->add_option("--time-limit", j.time_limit,
+                          "seconds after which no new evaluation starts");
     c->submit->add_option("--target", j.target, "stop at the first cost at or below this");
     c->submit->add_option("--swarm", j.swarm, "PSO swarm size");
     c->submit->add_option("--iterations", j.iterations, "PSO iterations");
     c->submit->add_option("--bounds", j.bounds, "override the tuning box, e.g. c=1:10,k1=0.1:20");
-    c->submit->add_flag("--wait", c->wait, "wait for the job and print its result (the object `tuner --json` prints)");
+    c->submit->add_flag("--wait", c->wait,
+                        "wait for the job and print its result (the object `tuner --json` prints)");
 
     c->status = app.add_subcommand("status", "show one job, or the jobs, of a `tuner serve`");
     client_options(c->status);
@@ -184,10 +217,12 @@ std::unique_ptr<ServiceCommands> add_service_commands(CLI::App& app) {
     c->status->add_option("--status", c->status_filter, "list only jobs with this status");
     c->status->add_option("--limit", c->limit, "list at most this many jobs");
 
-    c->fetch = app.add_subcommand("fetch", "print a finished job's result (as `tuner --json`) and write its history");
+    c->fetch = app.add_subcommand(
+        "fetch", "print a finished job's result (as `tuner --json`) and write its history");
     client_options(c->fetch);
     c->fetch->add_option("ID", c->job_id, "job id")->required();
-    c->fetch->add_option("--history", c->history_path, "write the convergence history (CSV, or JSON for *.json)");
+    c->fetch->add_option("--history", c->history_path,
+                         "write the convergence history (CSV, or JSON for *.json)");
     c->fetch->add_flag("--wait", c->wait, "wait for the job to end first");
     return c;
 }
@@ -212,7 +247,8 @@ std::optional<int> run_service_command(ServiceCommands& c) {
             std::puts(created.dump().c_str());
             return app::kExitOk;
         }
-        return print_result(wait_for_end(client, "/v1/jobs/" + std::to_string(created.value("id", 0LL))));
+        return print_result(
+            wait_for_end(client, "/v1/jobs/" + std::to_string(created.value("id", 0LL))));
     }
     if (c.status->parsed()) {
         ServiceClient client(c.server, c.token_file);
@@ -233,12 +269,15 @@ std::optional<int> run_service_command(ServiceCommands& c) {
         ojson job = c.wait ? wait_for_end(client, path) : client.get_json(path);
         if (!c.history_path.empty()) {
             const bool json = c.history_path.ends_with(".json");
-            write_file_atomically(c.history_path, client.get(path + "/history", json ? "application/json" : "text/csv"));
-            if (job.contains("result") && job["result"].is_object()) job["result"]["history"] = c.history_path;
+            write_file_atomically(
+                c.history_path,
+                client.get(path + "/history", json ? "application/json" : "text/csv"));
+            if (job.contains("result") && job["result"].is_object())
+                job["result"]["history"] = c.history_path;
         }
         if (job["result"].is_null()) {
-            std::fprintf(stderr, "tuner: failure: job %s is %s; it has no result\n", c.job_id.c_str(),
-                         job.value("status", "").c_str());
+            std::fprintf(stderr, "tuner: failure: job %s is %s; it has no result\n",
+                         c.job_id.c_str(), job.value("status", "").c_str());
             return app::kExitFailure;
         }
         return print_result(job);

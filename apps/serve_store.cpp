@@ -1,8 +1,9 @@
 #include "apps/serve_store.hpp"
 
-#include <cstring>
 #include <fmt/format.h>
 #include <sqlite3.h>
+
+#include <cstring>
 #include <stdexcept>
 
 namespace pendulum::serve {
@@ -13,13 +14,15 @@ bool is_status(const std::string& s) {
     return false;
 }
 
-bool is_terminal(const std::string& s) { return s == "done" || s == "failed" || s == "cancelled" || s == "interrupted"; }
+bool is_terminal(const std::string& s) {
+    return s == "done" || s == "failed" || s == "cancelled" || s == "interrupted";
+}
 
 namespace {
 
 // A prepared statement that finalises itself; bind by 1-based index.
 class Stmt {
-public:
+  public:
     Stmt(sqlite3* db, const char* sql) : db_(db) {
         if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK)
             throw std::runtime_error(fmt::format("job store: {}: {}", sql, sqlite3_errmsg(db)));
@@ -31,7 +34,8 @@ public:
     Stmt& bind(int i, std::int64_t v) { return check(sqlite3_bind_int64(s_, i, v)); }
     Stmt& bind(int i, double v) { return check(sqlite3_bind_double(s_, i, v)); }
     Stmt& bind(int i, const std::string& v) {
-        return check(sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+        return check(
+            sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
     }
     Stmt& bind_null(int i) { return check(sqlite3_bind_null(s_, i)); }
     Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i); }
@@ -51,15 +55,19 @@ public:
     bool is_null(int c) const { return sqlite3_column_type(s_, c) == SQLITE_NULL; }
     std::int64_t i64(int c) const { return sqlite3_column_int64(s_, c); }
     double real(int c) const { return sqlite3_column_double(s_, c); }
-    std::optional<double> opt_real(int c) const { return is_null(c) ? std::nullopt : std::optional<double>(real(c)); }
+    std::optional<double> opt_real(int c) const {
+        return is_null(c) ? std::nullopt : std::optional<double>(real(c));
+    }
     std::string text(int c) const {
         const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(s_, c));
-        return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c))) : std::string();
+        return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(s_, c)))
+                 : std::string();
     }
 
-private:
+  private:
     Stmt& check(int rc) {
-        if (rc != SQLITE_OK) throw std::runtime_error(fmt::format("job store: bind: {}", sqlite3_errmsg(db_)));
+        if (rc != SQLITE_OK)
+            throw std::runtime_error(fmt::format("job store: bind: {}", sqlite3_errmsg(db_)));
         return *this;
     }
     sqlite3* db_;
@@ -68,7 +76,7 @@ private:
 
 // A transaction that rolls back unless committed.
 class Transaction {
-public:
+  public:
     explicit Transaction(sqlite3* db) : db_(db) { exec("BEGIN IMMEDIATE"); }
     ~Transaction() {
         if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
@@ -78,7 +86,7 @@ public:
         done_ = true;
     }
 
-private:
+  private:
     void exec(const char* sql) {
         char* err = nullptr;
         if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
@@ -99,7 +107,8 @@ std::vector<double> parse_gains(const std::string& text) {
 }
 
 constexpr const char* kJobColumns =
-    "id, status, request, algorithm, created_at, started_at, finished_at, iteration, evaluations, best_cost, "
+    "id, status, request, algorithm, created_at, started_at, finished_at, iteration, evaluations, "
+    "best_cost, "
     "best_gains, result, error, attempts";
 
 JobRecord read_job(const Stmt& s) {
@@ -124,8 +133,9 @@ JobRecord read_job(const Stmt& s) {
 }  // namespace
 
 JobStore::JobStore(const std::string& path) {
-    if (sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr) !=
-        SQLITE_OK) {
+    if (sqlite3_open_v2(path.c_str(), &db_,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                        nullptr) != SQLITE_OK) {
         const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
         sqlite3_close(db_);
         db_ = nullptr;
@@ -138,22 +148,24 @@ JobStore::JobStore(const std::string& path) {
         // only a power cut may lose the last few, never corrupt the file.
         exec("PRAGMA synchronous=NORMAL");
         exec("PRAGMA foreign_keys=ON");
-        exec("CREATE TABLE IF NOT EXISTS jobs ("
-             " id INTEGER PRIMARY KEY AUTOINCREMENT,"
-             " status TEXT NOT NULL,"
-             " request TEXT NOT NULL,"
-             " algorithm TEXT NOT NULL,"
-             " created_at REAL NOT NULL, started_at REAL, finished_at REAL,"
-             " iteration INTEGER NOT NULL DEFAULT 0, evaluations INTEGER NOT NULL DEFAULT 0,"
-             " best_cost REAL, best_gains TEXT NOT NULL DEFAULT '',"
-             " result TEXT, error TEXT NOT NULL DEFAULT '', attempts INTEGER NOT NULL DEFAULT 0)");
+        exec(
+            "CREATE TABLE IF NOT EXISTS jobs ("
+            " id INTEGER PRIMARY KEY AUTOINCREMENT,"
+            " status TEXT NOT NULL,"
+            " request TEXT NOT NULL,"
+            " algorithm TEXT NOT NULL,"
+            " created_at REAL NOT NULL, started_at REAL, finished_at REAL,"
+            " iteration INTEGER NOT NULL DEFAULT 0, evaluations INTEGER NOT NULL DEFAULT 0,"
+            " best_cost REAL, best_gains TEXT NOT NULL DEFAULT '',"
+            " result TEXT, error TEXT NOT NULL DEFAULT '', attempts INTEGER NOT NULL DEFAULT 0)");
         exec("CREATE INDEX IF NOT EXISTS jobs_status ON jobs(status, id)");
-        exec("CREATE TABLE IF NOT EXISTS history ("
-             " job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,"
-             " seq INTEGER NOT NULL,"
-             " iteration INTEGER NOT NULL, evaluations INTEGER NOT NULL, wall_time_s REAL NOT NULL,"
-             " best_cost REAL NOT NULL, best_x TEXT NOT NULL,"
-             " PRIMARY KEY (job_id, seq)) WITHOUT ROWID");
+        exec(
+            "CREATE TABLE IF NOT EXISTS history ("
+            " job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,"
+            " seq INTEGER NOT NULL,"
+            " iteration INTEGER NOT NULL, evaluations INTEGER NOT NULL, wall_time_s REAL NOT NULL,"
+            " best_cost REAL NOT NULL, best_x TEXT NOT NULL,"
+            " PRIMARY KEY (job_id, seq)) WITHOUT ROWID");
     } catch (...) {
         sqlite3_close(db_);
         db_ = nullptr;
@@ -174,9 +186,11 @@ void JobStore::exec(const char* sql) {
     }
 }
 
-std::int64_t JobStore::insert(const nlohmann::ordered_json& request, const std::string& algorithm, double now) {
+std::int64_t JobStore::insert(const nlohmann::ordered_json& request, const std::string& algorithm,
+                              double now) {
     std::lock_guard lock(mutex_);
-    Stmt s(db_, "INSERT INTO jobs (status, request, algorithm, created_at) VALUES ('queued', ?, ?, ?)");
+    Stmt s(db_,
+           "INSERT INTO jobs (status, request, algorithm, created_at) VALUES ('queued', ?, ?, ?)");
     s.bind(1, request.dump()).bind(2, algorithm).bind(3, now).run();
     return sqlite3_last_insert_rowid(db_);
 }
@@ -191,8 +205,8 @@ std::optional<JobRecord> JobStore::get(std::int64_t id) {
 
 std::vector<JobRecord> JobStore::list(const std::string& status, std::size_t limit) {
     std::lock_guard lock(mutex_);
-    const std::string sql = fmt::format("SELECT {} FROM jobs {} ORDER BY id DESC LIMIT ?", kJobColumns,
-                                        status.empty() ? "" : "WHERE status = ?");
+    const std::string sql = fmt::format("SELECT {} FROM jobs {} ORDER BY id DESC LIMIT ?",
+                                        kJobColumns, status.empty() ? "" : "WHERE status = ?");
     Stmt s(db_, sql.c_str());
     int i = 1;
     if (!status.empty()) s.bind(i++, status);
@@ -204,7 +218,8 @@ std::vector<JobRecord> JobStore::list(const std::string& status, std::size_t lim
 
 std::size_t JobStore::count(const std::string& status) {
     std::lock_guard lock(mutex_);
-    Stmt s(db_, status.empty() ? "SELECT COUNT(*) FROM jobs" : "SELECT COUNT(*) FROM jobs WHERE status = ?");
+    Stmt s(db_, status.empty() ? "SELECT COUNT(*) FROM jobs"
+                               : "SELECT COUNT(*) FROM jobs WHERE status = ?");
     if (!status.empty()) s.bind(1, status);
     s.step();
     return static_cast<std::size_t>(s.i64(0));
@@ -215,8 +230,10 @@ void JobStore::mark_running(std::int64_t id, double now) {
     Transaction t(db_);
     Stmt(db_, "DELETE FROM history WHERE job_id = ?").bind(1, id).run();
     Stmt(db_,
-         "UPDATE jobs SET status = 'running', started_at = ?, finished_at = NULL, iteration = 0, evaluations = 0,"
-         " best_cost = NULL, best_gains = '', result = NULL, error = '', attempts = attempts + 1 WHERE id = ?")
+         "UPDATE jobs SET status = 'running', started_at = ?, finished_at = NULL, iteration = 0, "
+         "evaluations = 0,"
+         " best_cost = NULL, best_gains = '', result = NULL, error = '', attempts = attempts + 1 "
+         "WHERE id = ?")
         .bind(1, now)
         .bind(2, id)
         .run();
@@ -229,7 +246,8 @@ void JobStore::append_progress(std::int64_t id, const opt::HistoryRow& row) {
     const std::string x = gains_text(row.best_x);
     Stmt(db_,
          "INSERT INTO history (job_id, seq, iteration, evaluations, wall_time_s, best_cost, best_x)"
-         " VALUES (?, COALESCE((SELECT MAX(seq) FROM history WHERE job_id = ?) + 1, 0), ?, ?, ?, ?, ?)")
+         " VALUES (?, COALESCE((SELECT MAX(seq) FROM history WHERE job_id = ?) + 1, 0), ?, ?, ?, "
+         "?, ?)")
         .bind(1, id)
         .bind(2, id)
         .bind(3, static_cast<std::int64_t>(row.iteration))
@@ -238,7 +256,9 @@ void JobStore::append_progress(std::int64_t id, const opt::HistoryRow& row) {
         .bind(6, row.best_cost)
         .bind(7, x)
         .run();
-    Stmt(db_, "UPDATE jobs SET iteration = ?, evaluations = ?, best_cost = ?, best_gains = ? WHERE id = ?")
+    Stmt(db_,
+         "UPDATE jobs SET iteration = ?, evaluations = ?, best_cost = ?, best_gains = ? WHERE id = "
+         "?")
         .bind(1, static_cast<std::int64_t>(row.iteration))
         .bind(2, static_cast<std::int64_t>(row.evaluations))
         .bind(3, row.best_cost)
@@ -248,8 +268,9 @@ void JobStore::append_progress(std::int64_t id, const opt::HistoryRow& row) {
     t.commit();
 }
 
-void JobStore::finish(std::int64_t id, const std::string& status, const std::optional<nlohmann::ordered_json>& result,
-                      const std::string& error, double now) {
+void JobStore::finish(std::int64_t id, const std::string& status,
+                      const std::optional<nlohmann::ordered_json>& result, const std::string& error,
+                      double now) {
     std::lock_guard lock(mutex_);
     Stmt s(db_, "UPDATE jobs SET status = ?, result = ?, error = ?, finished_at = ? WHERE id = ?");
     s.bind(1, status);
@@ -262,7 +283,9 @@ void JobStore::finish(std::int64_t id, const std::string& status, const std::opt
 
 std::vector<opt::HistoryRow> JobStore::history(std::int64_t id) {
     std::lock_guard lock(mutex_);
-    Stmt s(db_, "SELECT iteration, evaluations, wall_time_s, best_cost, best_x FROM history WHERE job_id = ? ORDER BY seq");
+    Stmt s(db_,
+           "SELECT iteration, evaluations, wall_time_s, best_cost, best_x FROM history WHERE "
+           "job_id = ? ORDER BY seq");
     s.bind(1, id);
     std::vector<opt::HistoryRow> rows;
     while (s.step()) {
@@ -280,8 +303,9 @@ std::vector<opt::HistoryRow> JobStore::history(std::int64_t id) {
 std::vector<std::int64_t> JobStore::recover(bool resume) {
     std::lock_guard lock(mutex_);
     Transaction t(db_);
-    Stmt(db_, "UPDATE jobs SET status = 'interrupted', error = 'the server stopped while the job ran'"
-              " WHERE status = 'running'")
+    Stmt(db_,
+         "UPDATE jobs SET status = 'interrupted', error = 'the server stopped while the job ran'"
+         " WHERE status = 'running'")
         .run();
     if (resume) Stmt(db_, "UPDATE jobs SET status = 'queued' WHERE status = 'interrupted'").run();
     std::vector<std::int64_t> ids;

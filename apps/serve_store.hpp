@@ -16,7 +16,8 @@ struct sqlite3;
 
 namespace pendulum::serve {
 
-inline constexpr const char* kStatuses[] = {"queued", "running", "done", "failed", "cancelled", "interrupted"};
+inline constexpr const char* kStatuses[] = {"queued", "running",   "done",
+                                            "failed", "cancelled", "interrupted"};
 bool is_status(const std::string& s);
 bool is_terminal(const std::string& status);  // done, failed, cancelled, interrupted
 
@@ -36,14 +37,15 @@ struct JobRecord {
 };
 
 class JobStore {
-public:
+  public:
     // Opens (creating if needed) the database; throws std::runtime_error naming the file.
     explicit JobStore(const std::string& path);
     ~JobStore();
     JobStore(const JobStore&) = delete;
     JobStore& operator=(const JobStore&) = delete;
 
-    std::int64_t insert(const nlohmann::ordered_json& request, const std::string& algorithm, double now);
+    std::int64_t insert(const nlohmann::ordered_json& request, const std::string& algorithm,
+                        double now);
     std::optional<JobRecord> get(std::int64_t id);
     // Newest first; status empty: all.
     std::vector<JobRecord> list(const std::string& status, std::size_t limit);
@@ -53,8 +55,9 @@ public:
     void mark_running(std::int64_t id, double now);
     // One transaction: the history row and the job's progress.
     void append_progress(std::int64_t id, const opt::HistoryRow& row);
-    void finish(std::int64_t id, const std::string& status, const std::optional<nlohmann::ordered_json>& result,
-                const std::string& error, double now);
+    void finish(std::int64_t id, const std::string& status,
+                const std::optional<nlohmann::ordered_json>& result, const std::string& error,
+                double now);
     std::vector<opt::HistoryRow> history(std::int64_t id);
 
     // At start: jobs left running become interrupted (keeping their progress and history). With
@@ -63,7 +66,7 @@ public:
 
     std::string integrity_check();
 
-private:
+  private:
     void exec(const char* sql);
     sqlite3* db_ = nullptr;
     std::mutex mutex_;

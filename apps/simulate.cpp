@@ -1,7 +1,8 @@
 // simulate: one closed-loop rollout of a controller with given gains on a scenario (SPEC §7).
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdio>
-#include <fmt/format.h>
 
 #include "apps/app_common.hpp"
 #include "apps/cli_options.hpp"
@@ -18,15 +19,17 @@ std::string trajectory_csv(const std::vector<TrajectorySample>& samples) {
     std::string out = "t,theta,omega,theta_ref,error,u,s,z,phihat,phi\n";
     out.reserve(samples.size() * 180);
     for (const auto& p : samples)
-        out += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
-                           p.t, p.theta, p.omega, p.theta_ref, p.error, p.u, p.s, p.z, p.phihat, p.phi);
+        out += fmt::format(
+            "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
+            p.t, p.theta, p.omega, p.theta_ref, p.error, p.u, p.s, p.z, p.phihat, p.phi);
     return out;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"Simulate one controller with given gains on a scenario and report the SPEC metrics."};
+    CLI::App app{
+        "Simulate one controller with given gains on a scenario and report the SPEC metrics."};
     SimulateOptions o;
     add_simulate_options(app, o);
 
@@ -62,14 +65,16 @@ int main(int argc, char** argv) {
         std::string out;
         out += fmt::format("scenario    {} ({})\n", scenario.name, scenario_path);
         out += fmt::format("controller  {}  {}\n", o.controller, format_gains(controller, gains));
-        out += fmt::format("mode        {}, dt {} s, horizon {} s, {} plant(s)\n", mode_name(scenario.mode),
-                           scenario.dt, scenario.horizon,
+        out += fmt::format("mode        {}, dt {} s, horizon {} s, {} plant(s)\n",
+                           mode_name(scenario.mode), scenario.dt, scenario.horizon,
                            std::max<std::size_t>(1, scenario.plant_variants.size()));
         if (!ev.cost)
             out += "cost        null (a simulated plant diverged)\n";
         else if (!std::isfinite(*ev.cost))
-            out += fmt::format("cost        {} without a divergence: the scenario's weights or reference overflow "
-                               "double precision\n", *ev.cost);
+            out += fmt::format(
+                "cost        {} without a divergence: the scenario's weights or reference overflow "
+                "double precision\n",
+                *ev.cost);
         else
             out += fmt::format("cost        {:.10g}\n", *ev.cost);
         if (ev.metrics)

@@ -1,15 +1,16 @@
 #include "apps/suite.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <cstdio>
-#include <filesystem>
 #include <fmt/format.h>
-#include <mutex>
 #include <spdlog/spdlog.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
 
 #include "apps/app_common.hpp"
 #include "apps/gnuplot.hpp"
@@ -30,7 +31,8 @@ namespace {
 
 std::uint64_t read_count(const ObjectReader& r, const Json& v, const std::string& field) {
     if (!v.is_number_integer() || v.get<std::int64_t>() < 0)
-        r.fail(field, "must be a non-negative whole number, got " + (v.is_number() ? v.dump() : type_name(v)));
+        r.fail(field, "must be a non-negative whole number, got " +
+                          (v.is_number() ? v.dump() : type_name(v)));
     return v.get<std::uint64_t>();
 }
 
@@ -44,8 +46,8 @@ std::string resolve_scenario(const std::string& name) {
 Suite load_suite(const std::string& path) {
     const Json root = parse_strict_json(read_text_file(path, "suite file"), path);
     ObjectReader r(root, "", path);
-    r.allow_only({"name", "description", "problems", "algorithms", "reference", "seeds", "max_evals",
-                  "run_time_limit", "time_limit", "targets"});
+    r.allow_only({"name", "description", "problems", "algorithms", "reference", "seeds",
+                  "max_evals", "run_time_limit", "time_limit", "targets"});
     Suite s;
     s.source = path;
     s.name = r.required_string("name");
@@ -59,7 +61,8 @@ Suite load_suite(const std::string& path) {
         ObjectReader pr(problems[i], field, path);
         pr.allow_only({"controller", "scenario", "bounds"});
         SuiteProblem p;
-        p.controller = parse_controller(pr.required_string("controller"), path, pr.field("controller"));
+        p.controller =
+            parse_controller(pr.required_string("controller"), path, pr.field("controller"));
         const std::string scenario_name = pr.required_string("scenario");
         p.scenario_path = resolve_scenario(scenario_name);
         p.scenario = load_scenario(p.scenario_path);
@@ -70,9 +73,11 @@ Suite load_suite(const std::string& path) {
         if (pr.has("bounds")) {
             ObjectReader br(pr.at("bounds"), pr.field("bounds"), path);
             for (auto it = pr.at("bounds").begin(); it != pr.at("bounds").end(); ++it) {
-                const auto pos = std::find(info.gain_names.begin(), info.gain_names.end(), it.key());
+                const auto pos =
+                    std::find(info.gain_names.begin(), info.gain_names.end(), it.key());
                 if (pos == info.gain_names.end())
-                    br.fail(br.field(it.key()), fmt::format("not a gain of {} ({})", info.name, fmt::join(info.gain_names, ",")));
+                    br.fail(br.field(it.key()), fmt::format("not a gain of {} ({})", info.name,
+                                                            fmt::join(info.gain_names, ",")));
                 const Json& b = it.value();
                 if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() ||
                     !(b[0].get<double>() < b[1].get<double>()))
@@ -119,13 +124,17 @@ Suite load_suite(const std::string& path) {
     if (r.has("seeds")) {
         const Json& seeds = r.at("seeds");
         if (seeds.is_array()) {
-            for (std::size_t i = 0; i < seeds.size(); ++i) s.seeds.push_back(read_count(r, seeds[i], fmt::format("seeds[{}]", i)));
+            for (std::size_t i = 0; i < seeds.size(); ++i)
+                s.seeds.push_back(read_count(r, seeds[i], fmt::format("seeds[{}]", i)));
             if (s.seeds.empty()) r.fail("seeds", "must not be empty");
-            if (s.seeds.size() > kMaxSuiteSeeds) r.fail("seeds", fmt::format("at most {} seeds, got {}", kMaxSuiteSeeds, s.seeds.size()));
+            if (s.seeds.size() > kMaxSuiteSeeds)
+                r.fail("seeds",
+                       fmt::format("at most {} seeds, got {}", kMaxSuiteSeeds, s.seeds.size()));
         } else {
             const auto n = read_count(r, seeds, "seeds");
             if (n == 0) r.fail("seeds", "must be at least 1");
-            if (n > kMaxSuiteSeeds) r.fail("seeds", fmt::format("must be at most {}, got {}", kMaxSuiteSeeds, n));
+            if (n > kMaxSuiteSeeds)
+                r.fail("seeds", fmt::format("must be at most {}, got {}", kMaxSuiteSeeds, n));
             for (std::uint64_t k = 1; k <= n; ++k) s.seeds.push_back(k);
         }
     } else {
@@ -145,11 +154,14 @@ Suite load_suite(const std::string& path) {
     }
     if (r.has("targets")) {
         const Json& t = r.at("targets");
-        if (!t.is_array() || t.empty()) r.fail("targets", "must be a non-empty array of relative offsets");
+        if (!t.is_array() || t.empty())
+            r.fail("targets", "must be a non-empty array of relative offsets");
         s.target_offsets.clear();
         for (std::size_t i = 0; i < t.size(); ++i) {
-            if (!t[i].is_number() || !(t[i].get<double>() > 0) || !std::isfinite(t[i].get<double>()))
-                r.fail(fmt::format("targets[{}]", i), "must be a number > 0 (0.01 = within 1% of the best cost found)");
+            if (!t[i].is_number() || !(t[i].get<double>() > 0) ||
+                !std::isfinite(t[i].get<double>()))
+                r.fail(fmt::format("targets[{}]", i),
+                       "must be a number > 0 (0.01 = within 1% of the best cost found)");
             s.target_offsets.push_back(t[i].get<double>());
         }
     }
@@ -158,10 +170,14 @@ Suite load_suite(const std::string& path) {
 
 std::string_view run_status_name(RunStatus s) {
     switch (s) {
-        case RunStatus::finished: return "finished";
-        case RunStatus::suite_time_limit: return "suite_time_limit";
-        case RunStatus::interrupted: return "interrupted";
-        case RunStatus::not_run: return "not_run";
+        case RunStatus::finished:
+            return "finished";
+        case RunStatus::suite_time_limit:
+            return "suite_time_limit";
+        case RunStatus::interrupted:
+            return "interrupted";
+        case RunStatus::not_run:
+            return "not_run";
     }
     return "?";
 }
@@ -169,8 +185,8 @@ std::string_view run_status_name(RunStatus s) {
 // ---------------------------------------------------------------------------------------------
 // Running
 
-SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel, bool show_progress,
-                   const RunSharing& sharing) {
+SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel,
+                   bool show_progress, const RunSharing& sharing) {
     SuiteRun out;
     out.suite = suite;
     for (std::size_t p = 0; p < suite.problems.size(); ++p)
@@ -184,7 +200,9 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
             }
 
     const auto start = std::chrono::steady_clock::now();
-    auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    auto elapsed = [&] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
     std::atomic<std::size_t> done{0};
     std::mutex progress_mutex;
     const bool progress = show_progress && ::isatty(STDERR_FILENO);
@@ -219,15 +237,18 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
             options.budget.max_evals = suite.max_evals;
             options.budget.time_limit_s = limit;
             options.cancel = cancel;
-            rec.result = opt::make_optimizer(suite.algorithms[rec.algorithm])->minimize(prob, options);
+            rec.result =
+                opt::make_optimizer(suite.algorithms[rec.algorithm])->minimize(prob, options);
             rec.status = RunStatus::finished;
-            if (rec.result.stop_reason == opt::StopReason::interrupted) rec.status = RunStatus::interrupted;
+            if (rec.result.stop_reason == opt::StopReason::interrupted)
+                rec.status = RunStatus::interrupted;
             if (rec.result.stop_reason == opt::StopReason::time_limit && suite_limit_binds)
                 rec.status = RunStatus::suite_time_limit;
             const std::size_t n = ++done;
             if (progress) {
                 std::lock_guard lock(progress_mutex);
-                std::fprintf(stderr, "\r  runs %zu/%zu  elapsed %.1f s   ", n, out.runs.size(), elapsed());
+                std::fprintf(stderr, "\r  runs %zu/%zu  elapsed %.1f s   ", n, out.runs.size(),
+                             elapsed());
             }
         });
     });
@@ -239,10 +260,12 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
     out.best_found.assign(suite.problems.size(), HUGE_VAL);
     for (const auto& rec : out.runs)
         if (!rec.result.history.empty())
-            out.best_found[rec.problem] = std::min(out.best_found[rec.problem], rec.result.best_cost);
+            out.best_found[rec.problem] =
+                std::min(out.best_found[rec.problem], rec.result.best_cost);
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
         std::vector<double> t;
-        for (double off : suite.target_offsets) t.push_back(out.best_found[p] + off * std::abs(out.best_found[p]));
+        for (double off : suite.target_offsets)
+            t.push_back(out.best_found[p] + off * std::abs(out.best_found[p]));
         out.targets.push_back(t);
     }
     for (auto& rec : out.runs) {
@@ -268,11 +291,14 @@ namespace {
 
 std::string sanitize(std::string s) {
     for (char& c : s)
-        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
+            c = '_';
     return s;
 }
 
-std::string fmt_cost(double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("inf"); }
+std::string fmt_cost(double x) {
+    return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("inf");
+}
 std::string pct(double off) { return fmt::format("{:g}%", off * 100); }
 
 std::vector<const RunRecord*> runs_of(const SuiteRun& run, std::size_t p, std::size_t a) {
@@ -311,21 +337,29 @@ Summary summarise(const SuiteRun& run) {
 
     std::string md = fmt::format("# Comparison suite `{}`\n\n", s.name);
     if (!s.description.empty()) md += s.description + "\n\n";
-    md += fmt::format("{} runs: {} problems × {} algorithms × {} seeds, {} evaluations each; wall time {:.1f} s.\n",
-                      run.runs.size(), s.problems.size(), s.algorithms.size(), s.seeds.size(), s.max_evals,
-                      run.wall_time_s);
-    if (run.hit_time_limit) md += fmt::format("\n**The suite's time limit stopped {} run(s); their rows are marked.**\n", unfinished);
+    md += fmt::format(
+        "{} runs: {} problems × {} algorithms × {} seeds, {} evaluations each; wall time {:.1f} "
+        "s.\n",
+        run.runs.size(), s.problems.size(), s.algorithms.size(), s.seeds.size(), s.max_evals,
+        run.wall_time_s);
+    if (run.hit_time_limit)
+        md += fmt::format(
+            "\n**The suite's time limit stopped {} run(s); their rows are marked.**\n", unfinished);
     if (run.interrupted) md += "\n**Interrupted: unfinished runs are marked.**\n";
-    md += fmt::format("\nTargets: best cost any run found on the problem, plus {}. ERT = evaluations spent over all runs "
-                      "(up to the target for successes) / successes. U and p: two-sided Mann–Whitney test of final costs "
-                      "against `{}`, p Holm-adjusted over the algorithms of a problem.\n",
-                      fmt::join([&] {
-                          std::vector<std::string> v;
-                          for (double o : s.target_offsets) v.push_back(pct(o));
-                          return v;
-                      }(),
-                                ", "),
-                      s.reference);
+    md += fmt::format(
+        "\nTargets: best cost any run found on the problem, plus {}. ERT = evaluations spent over "
+        "all runs "
+        "(up to the target for successes) / successes. U and p: two-sided Mann–Whitney test of "
+        "final costs "
+        "against `{}`, p Holm-adjusted over the algorithms of a problem.\n",
+        fmt::join(
+            [&] {
+                std::vector<std::string> v;
+                for (double o : s.target_offsets) v.push_back(pct(o));
+                return v;
+            }(),
+            ", "),
+        s.reference);
 
     std::vector<std::vector<double>> ranks_by_problem;
     auto problems_json = nlohmann::ordered_json::array();
@@ -338,8 +372,9 @@ Summary summarise(const SuiteRun& run) {
         std::vector<double> medians(s.algorithms.size(), HUGE_VAL);
         std::vector<double> raw_p(s.algorithms.size(), 1.0);
         std::vector<std::optional<opt::stats::MannWhitneyResult>> tests(s.algorithms.size());
-        const std::size_t ref_index =
-            static_cast<std::size_t>(std::find(s.algorithms.begin(), s.algorithms.end(), s.reference) - s.algorithms.begin());
+        const std::size_t ref_index = static_cast<std::size_t>(
+            std::find(s.algorithms.begin(), s.algorithms.end(), s.reference) -
+            s.algorithms.begin());
         const auto ref_costs = final_costs(runs_of(run, p, ref_index));
         for (std::size_t a = 0; a < s.algorithms.size(); ++a) {
             const auto costs = final_costs(runs_of(run, p, a));
@@ -365,8 +400,8 @@ Summary summarise(const SuiteRun& run) {
         const auto ranks = opt::stats::average_ranks(medians);
         ranks_by_problem.push_back(ranks);
 
-        md += fmt::format("\n## {}\n\nBest cost found {}; scenario `{}`.\n\n", prob.id, fmt_cost(run.best_found[p]),
-                          prob.scenario_path);
+        md += fmt::format("\n## {}\n\nBest cost found {}; scenario `{}`.\n\n", prob.id,
+                          fmt_cost(run.best_found[p]), prob.scenario_path);
         md += "| algorithm | runs | median | p10 | p90 | best | worst |";
         for (double o : s.target_offsets) md += fmt::format(" succ {0} | ERT {0} |", pct(o));
         md += " µs/eval | U | p (Holm) | rank |\n|---|---|---|---|---|---|---|";
@@ -383,7 +418,8 @@ Summary summarise(const SuiteRun& run) {
             std::size_t finished = 0;
             for (const auto* r : rs) finished += r->status == RunStatus::finished;
             aj["finished_runs"] = finished;
-            md += fmt::format("| {}{} | {} |", s.algorithms[a], a == ref_index ? " (ref)" : "", rs.size());
+            md += fmt::format("| {}{} | {} |", s.algorithms[a], a == ref_index ? " (ref)" : "",
+                              rs.size());
             if (costs.empty()) {
                 md += " – | – | – | – | – |";
                 for (std::size_t k = 0; k < s.target_offsets.size(); ++k) md += " – | – |";
@@ -401,28 +437,33 @@ Summary summarise(const SuiteRun& run) {
             aj["p90"] = p90;
             aj["best"] = best;
             aj["worst"] = worst;
-            md += fmt::format(" {} | {} | {} | {} | {} |", fmt_cost(med), fmt_cost(p10), fmt_cost(p90), fmt_cost(best),
-                              fmt_cost(worst));
+            md += fmt::format(" {} | {} | {} | {} | {} |", fmt_cost(med), fmt_cost(p10),
+                              fmt_cost(p90), fmt_cost(best), fmt_cost(worst));
             auto targets_json = nlohmann::ordered_json::array();
             for (std::size_t k = 0; k < s.target_offsets.size(); ++k) {
                 std::vector<std::optional<double>> hit;
                 std::vector<double> used;
                 for (const auto* r : rs) {
-                    hit.push_back(r->evals_to_target[k] ? std::optional<double>(static_cast<double>(*r->evals_to_target[k]))
+                    hit.push_back(r->evals_to_target[k] ? std::optional<double>(static_cast<double>(
+                                                              *r->evals_to_target[k]))
                                                         : std::nullopt);
                     used.push_back(static_cast<double>(r->result.evaluations));
                 }
-                const double sr = opt::stats::success_rate(hit), ert = opt::stats::expected_running_time(hit, used);
+                const double sr = opt::stats::success_rate(hit),
+                             ert = opt::stats::expected_running_time(hit, used);
                 targets_json.push_back({{"offset", s.target_offsets[k]},
                                         {"target", run.targets[p][k]},
                                         {"success_rate", sr},
                                         {"ert", number_or_null(ert)}});
-                md += fmt::format(" {:.0f}% | {} |", sr * 100, std::isfinite(ert) ? fmt::format("{:.0f}", ert) : "∞");
+                md += fmt::format(" {:.0f}% | {} |", sr * 100,
+                                  std::isfinite(ert) ? fmt::format("{:.0f}", ert) : "∞");
             }
             aj["targets"] = targets_json;
             std::vector<double> us;
             for (const auto* r : rs)
-                if (r->result.evaluations > 0) us.push_back(r->result.wall_time_s / static_cast<double>(r->result.evaluations) * 1e6);
+                if (r->result.evaluations > 0)
+                    us.push_back(r->result.wall_time_s /
+                                 static_cast<double>(r->result.evaluations) * 1e6);
             const double med_us = us.empty() ? 0.0 : opt::stats::median(us);
             aj["median_us_per_eval"] = med_us;
             md += fmt::format(" {:.0f} |", med_us);
@@ -454,12 +495,16 @@ Summary summarise(const SuiteRun& run) {
         overall.push_back({sum / static_cast<double>(ranks_by_problem.size()), a});
     }
     std::stable_sort(overall.begin(), overall.end());
-    md += "\n## Ranking\n\nMean over problems of each algorithm's rank by median final cost (1 = best).\n\n"
-          "| place | algorithm | mean rank |\n|---|---|---|\n";
+    md +=
+        "\n## Ranking\n\nMean over problems of each algorithm's rank by median final cost (1 = "
+        "best).\n\n"
+        "| place | algorithm | mean rank |\n|---|---|---|\n";
     auto ranking = nlohmann::ordered_json::array();
     for (std::size_t k = 0; k < overall.size(); ++k) {
-        md += fmt::format("| {} | {} | {:.2f} |\n", k + 1, s.algorithms[overall[k].second], overall[k].first);
-        ranking.push_back({{"algorithm", s.algorithms[overall[k].second]}, {"mean_rank", overall[k].first}});
+        md += fmt::format("| {} | {} | {:.2f} |\n", k + 1, s.algorithms[overall[k].second],
+                          overall[k].first);
+        ranking.push_back(
+            {{"algorithm", s.algorithms[overall[k].second]}, {"mean_rank", overall[k].first}});
     }
     j["ranking"] = ranking;
     out.markdown = md;
@@ -485,7 +530,8 @@ std::vector<double> evaluation_grid(std::uint64_t max_evals) {
     std::vector<double> grid;
     const int points = 60;
     for (int i = 0; i <= points; ++i) {
-        const double e = std::round(std::pow(static_cast<double>(max_evals), static_cast<double>(i) / points));
+        const double e =
+            std::round(std::pow(static_cast<double>(max_evals), static_cast<double>(i) / points));
         if (grid.empty() || e > grid.back()) grid.push_back(e);
     }
     return grid;
@@ -494,8 +540,9 @@ std::vector<double> evaluation_grid(std::uint64_t max_evals) {
 // A problem on which no run made an evaluation (the suite was interrupted or ran out of time
 // first) has nothing to plot; gnuplot would fail on its empty columns.
 bool has_history(const SuiteRun& run, std::size_t problem) {
-    return std::any_of(run.runs.begin(), run.runs.end(),
-                       [&](const RunRecord& r) { return r.problem == problem && !r.result.history.empty(); });
+    return std::any_of(run.runs.begin(), run.runs.end(), [&](const RunRecord& r) {
+        return r.problem == problem && !r.result.history.empty();
+    });
 }
 
 void write_plots(const SuiteRun& run, const std::string& dir) {
@@ -528,9 +575,11 @@ void write_plots(const SuiteRun& run, const std::string& dir) {
                 if (v.empty())
                     csv += ",,,";
                 else
-                    csv += fmt::format(",{:.10g},{:.10g},{:.10g}", opt::stats::median(v), opt::stats::quantile(v, 0.1),
-                                       opt::stats::quantile(v, 0.9));
-                ecdf += pairs ? fmt::format(",{:.6g}", static_cast<double>(reached) / static_cast<double>(pairs)) : ",";
+                    csv += fmt::format(",{:.10g},{:.10g},{:.10g}", opt::stats::median(v),
+                                       opt::stats::quantile(v, 0.1), opt::stats::quantile(v, 0.9));
+                ecdf += pairs ? fmt::format(",{:.6g}", static_cast<double>(reached) /
+                                                           static_cast<double>(pairs))
+                              : ",";
             }
             csv += "\n";
             ecdf += "\n";
@@ -539,24 +588,31 @@ void write_plots(const SuiteRun& run, const std::string& dir) {
         write_file_atomically(dir + "/ecdf_" + base + ".csv", ecdf);
 
         std::string body = fmt::format(
-            "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'best cost so far (median, 10-90% band)'\n"
+            "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'best cost so far "
+            "(median, 10-90% band)'\n"
             "set logscale xy\nset key noenhanced\nplot ",
-            gp_quote(s.problems[p].id + ": convergence over " + std::to_string(s.seeds.size()) + " seeds"));
+            gp_quote(s.problems[p].id + ": convergence over " + std::to_string(s.seeds.size()) +
+                     " seeds"));
         for (std::size_t a = 0; a < s.algorithms.size(); ++a) {
             const int col = 2 + 3 * static_cast<int>(a);
-            body += fmt::format("{}'convergence_{}.csv' skip 1 using 1:{}:{} with filledcurves fc lt {} fs transparent solid 0.15 notitle, "
-                                "'' skip 1 using 1:{} with lines lt {} lw 2 title {}",
-                                a ? ", \\\n     " : "", base, col + 1, col + 2, a + 1, col, a + 1, gp_quote(s.algorithms[a]));
+            body += fmt::format(
+                "{}'convergence_{}.csv' skip 1 using 1:{}:{} with filledcurves fc lt {} fs "
+                "transparent solid 0.15 notitle, "
+                "'' skip 1 using 1:{} with lines lt {} lw 2 title {}",
+                a ? ", \\\n     " : "", base, col + 1, col + 2, a + 1, col, a + 1,
+                gp_quote(s.algorithms[a]));
         }
         render_plot(dir, "convergence_" + base, body);
 
         std::string eb = fmt::format(
-            "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'fraction of (run, target) pairs reached'\n"
+            "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'fraction of (run, "
+            "target) pairs reached'\n"
             "set logscale x\nset yrange [0:1.02]\nset key noenhanced\nplot ",
             gp_quote(s.problems[p].id + ": ECDF of targets reached"));
         for (std::size_t a = 0; a < s.algorithms.size(); ++a)
-            eb += fmt::format("{}'ecdf_{}.csv' skip 1 using 1:{} with steps lt {} lw 2 title {}", a ? ", \\\n     " : "",
-                              base, a + 2, a + 1, gp_quote(s.algorithms[a]));
+            eb +=
+                fmt::format("{}'ecdf_{}.csv' skip 1 using 1:{} with steps lt {} lw 2 title {}",
+                            a ? ", \\\n     " : "", base, a + 2, a + 1, gp_quote(s.algorithms[a]));
         render_plot(dir, "ecdf_" + base, eb);
     }
 }
@@ -573,16 +629,19 @@ void write_report(const SuiteRun& run, const Summary& summary, const std::string
     csv += ",best_gains\n";
     for (const auto& r : run.runs) {
         const bool has = !r.result.history.empty();
-        csv += fmt::format("{},{},{},{},{},{},{},{}", s.problems[r.problem].id, s.algorithms[r.algorithm], r.seed,
-                           run_status_name(r.status), has ? fmt::format("{:.17g}", r.result.best_cost) : "",
+        csv += fmt::format("{},{},{},{},{},{},{},{}", s.problems[r.problem].id,
+                           s.algorithms[r.algorithm], r.seed, run_status_name(r.status),
+                           has ? fmt::format("{:.17g}", r.result.best_cost) : "",
                            r.result.evaluations, fmt::format("{:.4f}", r.result.wall_time_s),
                            has ? std::string(opt::stop_reason_name(r.result.stop_reason)) : "");
-        for (const auto& t : r.evals_to_target) csv += t ? fmt::format(",{}", *t) : std::string(",");
+        for (const auto& t : r.evals_to_target)
+            csv += t ? fmt::format(",{}", *t) : std::string(",");
         std::vector<std::string> g;
         for (double x : r.result.best_x) g.push_back(fmt::format("{:.17g}", x));
         csv += fmt::format(",{}\n", fmt::join(g, " "));
         if (has)
-            write_file_atomically(fmt::format("{}/histories/{}__{}__seed{}.csv", dir, sanitize(s.problems[r.problem].id),
+            write_file_atomically(fmt::format("{}/histories/{}__{}__seed{}.csv", dir,
+                                              sanitize(s.problems[r.problem].id),
                                               sanitize(s.algorithms[r.algorithm]), r.seed),
                                   opt::history_csv(r.result));
     }
@@ -593,7 +652,8 @@ void write_report(const SuiteRun& run, const Summary& summary, const std::string
     for (std::size_t p = 0; p < s.problems.size(); ++p) {
         const std::string base = sanitize(s.problems[p].id);
         if (has_history(run, p))
-            md += fmt::format("- {}: [convergence](convergence_{}.png), [ECDF](ecdf_{}.png)\n", s.problems[p].id, base, base);
+            md += fmt::format("- {}: [convergence](convergence_{}.png), [ECDF](ecdf_{}.png)\n",
+                              s.problems[p].id, base, base);
         else
             md += fmt::format("- {}: no run made an evaluation, so no figure\n", s.problems[p].id);
     }
@@ -625,7 +685,8 @@ nlohmann::ordered_json baseline_json(const SuiteRun& run, double tolerance) {
 
 std::vector<std::string> check_baseline(const SuiteRun& run, const std::string& baseline_path,
                                         std::optional<double> tolerance_override) {
-    const Json base = parse_strict_json(read_text_file(baseline_path, "baseline file"), baseline_path);
+    const Json base =
+        parse_strict_json(read_text_file(baseline_path, "baseline file"), baseline_path);
     ObjectReader r(base, "", baseline_path);
     r.allow_only({"suite", "max_evals", "seeds", "tolerance", "medians"});
     const double tol = tolerance_override.value_or(r.number("tolerance").value_or(0.05));
@@ -638,13 +699,16 @@ std::vector<std::string> check_baseline(const SuiteRun& run, const std::string& 
         for (auto jt = it.value().begin(); jt != it.value().end(); ++jt) {
             const double want = *pr.number(jt.key());
             if (!current.contains(it.key()) || !current[it.key()].contains(jt.key())) {
-                spdlog::warn("baseline {}: {} / {} not in this suite run", baseline_path, it.key(), jt.key());
+                spdlog::warn("baseline {}: {} / {} not in this suite run", baseline_path, it.key(),
+                             jt.key());
                 continue;
             }
             const double got = current[it.key()][jt.key()].get<double>();
             if (got > want + tol * std::abs(want))
-                failures.push_back(fmt::format("{} {}: median final cost {:.6g} is worse than the baseline {:.6g} by more than {:g}%",
-                                               it.key(), jt.key(), got, want, tol * 100));
+                failures.push_back(
+                    fmt::format("{} {}: median final cost {:.6g} is worse than the baseline {:.6g} "
+                                "by more than {:g}%",
+                                it.key(), jt.key(), got, want, tol * 100));
         }
     }
     return failures;

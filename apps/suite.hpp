@@ -31,8 +31,8 @@ struct Suite {
     std::string reference;  // the algorithm the rank tests compare against
     std::vector<std::uint64_t> seeds;
     std::uint64_t max_evals = 3000;
-    std::optional<double> run_time_limit;  // s, per run
-    std::optional<double> time_limit;      // s, the whole suite
+    std::optional<double> run_time_limit;                     // s, per run
+    std::optional<double> time_limit;                         // s, the whole suite
     std::vector<double> target_offsets = {0.01, 0.05, 0.10};  // relative to the best cost found
 };
 
@@ -53,8 +53,8 @@ struct RunRecord {
 
 struct SuiteRun {
     Suite suite;
-    std::vector<RunRecord> runs;          // problem-major, then algorithm, then seed
-    std::vector<double> best_found;       // per problem, over all runs
+    std::vector<RunRecord> runs;               // problem-major, then algorithm, then seed
+    std::vector<double> best_found;            // per problem, over all runs
     std::vector<std::vector<double>> targets;  // per problem, per offset
     double wall_time_s = 0;
     bool hit_time_limit = false;
@@ -69,8 +69,8 @@ struct RunSharing {
     std::function<bool(std::size_t run)> owns;
     std::function<void(std::vector<RunRecord>& runs)> gather;
 };
-SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel, bool show_progress,
-                   const RunSharing& sharing = {});
+SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel,
+                   bool show_progress, const RunSharing& sharing = {});
 
 struct Summary {
     nlohmann::ordered_json json;

@@ -1,11 +1,12 @@
 // tuner: tune a controller's gains on a scenario with one optimiser (SPEC §7).
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
 #include <filesystem>
-#include <unistd.h>
 
 #include "apps/app_common.hpp"
 #include "apps/cli_options.hpp"
@@ -24,17 +25,23 @@ namespace {
 
 // A one-line progress display on stderr, only when stderr is a terminal.
 class ProgressLine {
-public:
-    ProgressLine(std::uint64_t max_evals) : enabled_(::isatty(STDERR_FILENO) != 0), max_evals_(max_evals) {}
+  public:
+    ProgressLine(std::uint64_t max_evals)
+        : enabled_(::isatty(STDERR_FILENO) != 0), max_evals_(max_evals) {}
     void update(const opt::HistoryRow& row) {
         if (!enabled_) return;
         if (row.wall_time_s - last_ < 0.1 && row.evaluations < max_evals_) return;  // ≤ 10 Hz
         last_ = row.wall_time_s;
-        const double frac = max_evals_ ? static_cast<double>(row.evaluations) / static_cast<double>(max_evals_) : 0.0;
+        const double frac =
+            max_evals_ ? static_cast<double>(row.evaluations) / static_cast<double>(max_evals_)
+                       : 0.0;
         const double eta = frac > 0 ? row.wall_time_s * (1 - frac) / frac : 0.0;
-        std::fprintf(stderr, "\r  iteration %llu  evaluations %llu/%llu  best %.6g  elapsed %.1fs  ETA %.1fs   ",
-                     static_cast<unsigned long long>(row.iteration), static_cast<unsigned long long>(row.evaluations),
-                     static_cast<unsigned long long>(max_evals_), row.best_cost, row.wall_time_s, eta);
+        std::fprintf(
+            stderr,
+            "\r  iteration %llu  evaluations %llu/%llu  best %.6g  elapsed %.1fs  ETA %.1fs   ",
+            static_cast<unsigned long long>(row.iteration),
+            static_cast<unsigned long long>(row.evaluations),
+            static_cast<unsigned long long>(max_evals_), row.best_cost, row.wall_time_s, eta);
         std::fflush(stderr);
         shown_ = true;
     }
@@ -42,7 +49,7 @@ public:
         if (shown_) std::fputs("\n", stderr);
     }
 
-private:
+  private:
     bool enabled_;
     std::uint64_t max_evals_;
     double last_ = -1;
@@ -52,38 +59,46 @@ private:
 // IOHprofiler's format: a .info meta file and a .dat raw file per function, one header line per
 // run, then "evaluations best-so-far" at each improvement (IOHanalyzer reads it as minimisation).
 void write_ioh(const std::string& dir, const TuneRequest& req, const opt::Result& r) {
-    const std::string fname = req.scenario.name + "_" + std::string(controller_name(req.controller));
+    const std::string fname =
+        req.scenario.name + "_" + std::string(controller_name(req.controller));
     const std::size_t dim = r.best_x.size();
     const std::string dat_rel = fmt::format("data_f1_{}/IOHprofiler_f1_DIM{}.dat", fname, dim);
     std::filesystem::create_directories(dir + "/data_f1_" + fname);
-    std::string dat = "\"function evaluation\" \"current f(x)\" \"best-so-far f(x)\" \"current af(x)+b\" \"best af(x)+b\"\n";
+    std::string dat =
+        "\"function evaluation\" \"current f(x)\" \"best-so-far f(x)\" \"current af(x)+b\" \"best "
+        "af(x)+b\"\n";
     double last = HUGE_VAL;
     for (const auto& row : r.history) {
         if (row.best_cost < last || &row == &r.history.back()) {
-            dat += fmt::format("{} {:.10e} {:.10e} {:.10e} {:.10e}\n", row.evaluations, row.best_cost, row.best_cost, row.best_cost,
-                               row.best_cost);
+            dat += fmt::format("{} {:.10e} {:.10e} {:.10e} {:.10e}\n", row.evaluations,
+                               row.best_cost, row.best_cost, row.best_cost, row.best_cost);
             last = row.best_cost;
         }
     }
     write_file_atomically(dir + "/" + dat_rel, dat);
     const std::string info = fmt::format(
-        "suite = 'pendulum-tuner', funcId = 1, funcName = '{}', DIM = {}, maximization = 'F', algId = '{}', algInfo = 'seed {}'\n"
+        "suite = 'pendulum-tuner', funcId = 1, funcName = '{}', DIM = {}, maximization = 'F', "
+        "algId = '{}', algInfo = 'seed {}'\n"
         "% {} on {} ({})\n{}, 1:{}|{:.10e}\n",
-        fname, dim, r.algorithm, req.seed, controller_name(req.controller), req.scenario.name, req.scenario_path, dat_rel,
-        r.evaluations, r.best_cost);
+        fname, dim, r.algorithm, req.seed, controller_name(req.controller), req.scenario.name,
+        req.scenario_path, dat_rel, r.evaluations, r.best_cost);
     write_file_atomically(fmt::format("{}/IOHprofiler_f1_{}.info", dir, fname), info);
 }
 
 void print_algorithms() {
-    for (const auto& a : opt::list_algorithms()) std::printf("%-28s %s\n", a.name.c_str(), a.summary.c_str());
+    for (const auto& a : opt::list_algorithms())
+        std::printf("%-28s %s\n", a.name.c_str(), a.summary.c_str());
 }
 
-std::string human_summary(const TuneRequest& req, const TuneOutcome& out, const std::optional<std::string>& history) {
+std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
+                          const std::optional<std::string>& history) {
     const auto& r = out.result;
     std::string s;
-    s += fmt::format("algorithm   {} (seed {}, {} thread(s))\n", r.algorithm, req.seed,
-                     req.threads > 0 ? req.threads : static_cast<int>(tbb::info::default_concurrency()));
-    s += fmt::format("problem     {} on {} ({})\n", controller_name(req.controller), req.scenario.name, req.scenario_path);
+    s += fmt::format(
+        "algorithm   {} (seed {}, {} thread(s))\n", r.algorithm, req.seed,
+        req.threads > 0 ? req.threads : static_cast<int>(tbb::info::default_concurrency()));
+    s += fmt::format("problem     {} on {} ({})\n", controller_name(req.controller),
+                     req.scenario.name, req.scenario_path);
     if (r.best_x.empty()) return s + "no evaluation was made\n";
     s += fmt::format("best gains  {}\n", format_gains(req.controller, r.best_x));
     s += fmt::format("            --gains {:.17g}", r.best_x[0]);
@@ -92,21 +107,27 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out, const 
     if (!out.best.cost)
         s += "best cost   diverged (penalty 1e9): no stabilising gains found\n";
     else if (!std::isfinite(*out.best.cost))
-        s += fmt::format("best cost   {} without a divergence: the scenario's weights or reference overflow double "
-                         "precision (penalty 1e9)\n", *out.best.cost);
+        s += fmt::format(
+            "best cost   {} without a divergence: the scenario's weights or reference overflow "
+            "double "
+            "precision (penalty 1e9)\n",
+            *out.best.cost);
     else
         s += fmt::format("best cost   {:.10g}\n", *out.best.cost);
-    s += fmt::format("evaluations {}, wall time {:.3f} s, stopped: {}\n", r.evaluations, r.wall_time_s,
-                     opt::stop_reason_name(r.stop_reason));
+    s += fmt::format("evaluations {}, wall time {:.3f} s, stopped: {}\n", r.evaluations,
+                     r.wall_time_s, opt::stop_reason_name(r.stop_reason));
     if (out.sensitivity) {
-        s += fmt::format("sensitivity cost moves by {:.2e} (relative) under 1e-9 gain nudges", out.sensitivity->gain_nudge_rel);
-        s += out.sensitivity->half_dt_rel ? fmt::format(", by {:.2e} at dt/2\n", *out.sensitivity->half_dt_rel)
-                                          : std::string(", diverges at dt/2\n");
+        s += fmt::format("sensitivity cost moves by {:.2e} (relative) under 1e-9 gain nudges",
+                         out.sensitivity->gain_nudge_rel);
+        s += out.sensitivity->half_dt_rel
+                 ? fmt::format(", by {:.2e} at dt/2\n", *out.sensitivity->half_dt_rel)
+                 : std::string(", diverges at dt/2\n");
         if (out.sensitivity->gain_nudge_rel > 1e-6)
             s += "            (on a rounding-sensitive ridge: SPEC §8; the optimum is fragile)\n";
     }
     if (history) s += fmt::format("history     {}\n", *history);
-    if (out.best.metrics) s += "metrics of the best gains (nominal plant)\n" + metrics_table(*out.best.metrics);
+    if (out.best.metrics)
+        s += "metrics of the best gains (nominal plant)\n" + metrics_table(*out.best.metrics);
     return s;
 }
 
@@ -119,7 +140,8 @@ int main(int argc, char** argv) {
     const ReproduceOptions& repro = o.repro;
     CLI::App* const reproduce = o.reproduce;
 
-    // The tuning service: `tuner serve` and its clients `submit`, `status`, `fetch` (apps/serve*.cpp).
+    // The tuning service: `tuner serve` and its clients `submit`, `status`, `fetch`
+    // (apps/serve*.cpp).
     const auto service = serve::add_service_commands(app);
 
     // Under mpirun (MPI build): rank 0 tunes, the others evaluate their share of every batch.
@@ -128,9 +150,12 @@ int main(int argc, char** argv) {
     init_logging("tuner");
     const int rc = run_guarded("tuner", app, argc, argv, [&]() -> int {
         set_log_level(o.log_level);
-        if (world.distributed() && (o.list_algos || !app.get_subcommands().empty()))  // the parsed ones
-            throw UsageError("mpirun", "only a tuning run is spread over MPI ranks; run --list-algos, reproduce and "
-                                       "the service as one process");
+        if (world.distributed() &&
+            (o.list_algos || !app.get_subcommands().empty()))  // the parsed ones
+            throw UsageError(
+                "mpirun",
+                "only a tuning run is spread over MPI ranks; run --list-algos, reproduce and "
+                "the service as one process");
         if (o.list_algos) {
             print_algorithms();
             return kExitOk;
@@ -155,7 +180,8 @@ int main(int argc, char** argv) {
         }
 
         if (mpi::fault_injected(world, "setup"))
-            throw UsageError("--scenario", "injected fault (TUNER_MPI_FAULT) in this rank's set-up");
+            throw UsageError("--scenario",
+                             "injected fault (TUNER_MPI_FAULT) in this rank's set-up");
         if (const int failed = phases.setup_done()) return failed;  // another rank printed why
 
         install_cancel_handlers();
@@ -172,17 +198,22 @@ int main(int argc, char** argv) {
         if (world.distributed()) {
             hooks.objective = [&](CostEngine& engine) -> opt::BatchObjective {
                 distributed = std::make_unique<mpi::DistributedEvaluator>(engine, world);
-                return [d = distributed.get()](std::span<const double> x, std::span<double> f) { d->evaluate(x, f); };
+                return [d = distributed.get()](std::span<const double> x, std::span<double> f) {
+                    d->evaluate(x, f);
+                };
             };
             hooks.after_search = [&] {
                 distributed->stop();
                 phases.run_done();
             };
         }
-        ProgressLine progress(max_evals.value_or(probe->default_max_evals(controller_info(req.controller).dimension())));
-        spdlog::info("tuning {} on {} with {}", o.tune.controller, req.scenario.name, probe->name());
-        TuneOutcome out = run_tuning(req, [&](const opt::HistoryRow& row) { progress.update(row); }, cancel_flag(),
-                                     /*with_sensitivity=*/cancel_signal() == 0, hooks);
+        ProgressLine progress(max_evals.value_or(
+            probe->default_max_evals(controller_info(req.controller).dimension())));
+        spdlog::info("tuning {} on {} with {}", o.tune.controller, req.scenario.name,
+                     probe->name());
+        TuneOutcome out = run_tuning(
+            req, [&](const opt::HistoryRow& row) { progress.update(row); }, cancel_flag(),
+            /*with_sensitivity=*/cancel_signal() == 0, hooks);
         phases.run_done();
         progress.finish();
         if (out.result.evaluations == 0 && cancel_signal() == 0)
@@ -190,7 +221,8 @@ int main(int argc, char** argv) {
 
         std::optional<std::string> written;
         if (!o.history_path.empty()) {
-            write_file_atomically(o.history_path, opt::history_for_path(out.result, o.history_path));
+            write_file_atomically(o.history_path,
+                                  opt::history_for_path(out.result, o.history_path));
             written = o.history_path;
         }
         if (!o.ioh_dir.empty()) write_ioh(o.ioh_dir, req, out.result);

@@ -1,7 +1,8 @@
 #include "apps/tuning.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "apps/app_common.hpp"
 
@@ -31,8 +32,10 @@ void apply_bounds_flag(const std::string& flag, const std::string& text, Control
                                                fmt::join(info.gain_names, ",")));
         const auto lo = parse_number_list(flag, item.substr(eq + 1, colon - eq - 1));
         const auto hi = parse_number_list(flag, item.substr(colon + 1));
-        if (lo.size() != 1 || hi.size() != 1 || !std::isfinite(lo[0]) || !std::isfinite(hi[0]) || !(lo[0] < hi[0]))
-            throw UsageError(flag, fmt::format("{}: need finite LO < HI, got '{}'", name, item.substr(eq + 1)));
+        if (lo.size() != 1 || hi.size() != 1 || !std::isfinite(lo[0]) || !std::isfinite(hi[0]) ||
+            !(lo[0] < hi[0]))
+            throw UsageError(
+                flag, fmt::format("{}: need finite LO < HI, got '{}'", name, item.substr(eq + 1)));
         lower[index] = lo[0];
         upper[index] = hi[0];
         pos = comma + 1;
@@ -40,19 +43,23 @@ void apply_bounds_flag(const std::string& flag, const std::string& text, Control
 }
 
 TuneRequest build_tune_request(const TuneFlags& f) {
-    if (f.controller.empty()) throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
+    if (f.controller.empty())
+        throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
     TuneRequest req;
     req.controller = parse_controller_flag("--controller", f.controller);
     req.scenario_path = f.scenario_path;
     req.scenario = f.scenario ? *f.scenario : load_scenario_flag("--scenario", f.scenario_path);
     req.algo = f.algo;
-    auto positive = [](const char* flag, std::optional<std::int64_t> v) -> std::optional<std::uint64_t> {
+    auto positive = [](const char* flag,
+                       std::optional<std::int64_t> v) -> std::optional<std::uint64_t> {
         if (!v) return std::nullopt;
         if (*v < 1) throw UsageError(flag, fmt::format("must be at least 1, got {}", *v));
         return static_cast<std::uint64_t>(*v);
     };
     if (f.seed < 0) throw UsageError("--seed", fmt::format("must be >= 0, got {}", f.seed));
-    if (f.threads < 0 || f.threads > 4096) throw UsageError("--threads", fmt::format("must be 0 (all cores) to 4096, got {}", f.threads));
+    if (f.threads < 0 || f.threads > 4096)
+        throw UsageError("--threads",
+                         fmt::format("must be 0 (all cores) to 4096, got {}", f.threads));
     const auto max_evals = positive("--max-evals", f.max_evals);
     const auto swarm = positive("--swarm", f.swarm);
     // A swarm is held in memory (positions, velocities, bests): cap it well above any real use
@@ -79,17 +86,21 @@ std::unique_ptr<opt::Optimizer> probe_algorithm(const TuneRequest& request) {
     }
 }
 
-opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower, const std::vector<double>& upper) {
+opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower,
+                          const std::vector<double>& upper) {
     opt::Problem p;
     p.lower = lower;
     p.upper = upper;
     for (const auto& n : controller_info(engine.controller()).gain_names) p.names.push_back(n);
-    p.objective = [&engine](std::span<const double> x, std::span<double> f) { engine.evaluate(x, f); };
+    p.objective = [&engine](std::span<const double> x, std::span<double> f) {
+        engine.evaluate(x, f);
+    };
     p.non_finite_value = CostEngine::kDivergencePenalty;
     return p;
 }
 
-Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller, const std::vector<double>& gains) {
+Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller,
+                             const std::vector<double>& gains) {
     Sensitivity s;
     const auto base = evaluate_scenario(scenario, controller, gains).cost;
     if (!base) return s;
@@ -100,7 +111,8 @@ Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller
         for (double factor : {1 + 1e-9, 1 - 1e-9}) {
             auto g = gains;
             g[i] = g[i] == 0 ? 1e-12 : g[i] * factor;
-            s.gain_nudge_rel = std::max(s.gain_nudge_rel, rel(evaluate_scenario(scenario, controller, g).cost));
+            s.gain_nudge_rel =
+                std::max(s.gain_nudge_rel, rel(evaluate_scenario(scenario, controller, g).cost));
         }
     }
     Scenario half = scenario;
@@ -111,8 +123,9 @@ Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller
     return s;
 }
 
-TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer, const std::atomic<bool>* cancel,
-                       bool with_sensitivity, const TuningHooks& hooks) {
+TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer,
+                       const std::atomic<bool>* cancel, bool with_sensitivity,
+                       const TuningHooks& hooks) {
     const auto& info = controller_info(request.controller);
     const auto optimizer = opt::make_optimizer(request.algo, request.settings);
     CostEngine engine(request.scenario, request.controller, request.threads);
@@ -128,7 +141,9 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
     if (hooks.after_search) hooks.after_search();
     if (!out.result.best_x.empty()) {
         out.best = evaluate_scenario(request.scenario, request.controller, out.result.best_x);
-        if (with_sensitivity && out.best.cost) out.sensitivity = cost_sensitivity(request.scenario, request.controller, out.result.best_x);
+        if (with_sensitivity && out.best.cost)
+            out.sensitivity =
+                cost_sensitivity(request.scenario, request.controller, out.result.best_x);
     }
     return out;
 }
@@ -148,15 +163,18 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
     // Also null when no plant diverged but the cost overflowed (a badly scaled scenario, e.g. a
     // weight of 1e307): the optimiser saw the penalty there, which is no cost of these gains.
     const bool overflowed = outcome.best.cost && !std::isfinite(*outcome.best.cost);
-    j["best_cost"] = r.best_x.empty() || diverged || overflowed ? nlohmann::ordered_json(nullptr)
-                                                                : nlohmann::ordered_json(r.best_cost);
+    j["best_cost"] = r.best_x.empty() || diverged || overflowed
+                         ? nlohmann::ordered_json(nullptr)
+                         : nlohmann::ordered_json(r.best_cost);
     j["evaluations"] = r.evaluations;
     j["wall_time_s"] = r.wall_time_s;
     j["stop_reason"] = std::string(opt::stop_reason_name(r.stop_reason));
-    j["history"] = history_path ? nlohmann::ordered_json(*history_path) : nlohmann::ordered_json(nullptr);
+    j["history"] =
+        history_path ? nlohmann::ordered_json(*history_path) : nlohmann::ordered_json(nullptr);
     j["diverged"] = diverged;
     j["gain_names"] = r.names;
-    j["metrics"] = outcome.best.metrics ? metrics_json(*outcome.best.metrics) : nlohmann::ordered_json(nullptr);
+    j["metrics"] = outcome.best.metrics ? metrics_json(*outcome.best.metrics)
+                                        : nlohmann::ordered_json(nullptr);
     if (outcome.sensitivity) {
         j["sensitivity"] = {{"gain_nudge_rel", outcome.sensitivity->gain_nudge_rel},
                             {"half_dt_rel", optional_number(outcome.sensitivity->half_dt_rel)}};

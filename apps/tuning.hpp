@@ -43,8 +43,8 @@ struct TuneOutcome {
 struct TuneFlags {
     std::string algo = "pso";
     std::string controller;
-    std::string scenario_path;                 // used when `scenario` is unset
-    std::optional<Scenario> scenario;          // already parsed (the service's inline scenarios)
+    std::string scenario_path;         // used when `scenario` is unset
+    std::optional<Scenario> scenario;  // already parsed (the service's inline scenarios)
     std::int64_t seed = 1;
     int threads = 0;
     std::optional<std::int64_t> max_evals, swarm, iterations;
@@ -63,7 +63,8 @@ void apply_bounds_flag(const std::string& flag, const std::string& text, Control
                        std::vector<double>& lower, std::vector<double>& upper);
 
 // A Problem whose batch objective is the engine (penalty for divergence, SPEC §3).
-opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower, const std::vector<double>& upper);
+opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower,
+                          const std::vector<double>& upper);
 
 // Ways to reach into a tuning run (the MPI build spreads the batches over ranks with them).
 struct TuningHooks {
@@ -78,7 +79,8 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
                        const TuningHooks& hooks = {});
 
 // SPEC §8: how fragile the optimum is (gain nudges of 1e-9 relative, and dt/2).
-Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller, const std::vector<double>& gains);
+Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller,
+                             const std::vector<double>& gains);
 
 // The object `tuner --json` prints (SPEC §7), plus the best gains' metrics and sensitivity.
 nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOutcome& outcome,

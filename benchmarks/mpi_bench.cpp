@@ -34,7 +34,8 @@ int g_threads = 1;
 constexpr int kVectors = 30;
 
 Scenario robust(bool one_step) {
-    Scenario s = load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json");
+    Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json");
     if (one_step) {
         s.horizon = s.dt;
         s.steps = 1;
@@ -47,7 +48,8 @@ std::vector<double> swarm() {
     std::vector<double> gains;
     for (int i = 0; i < kVectors; ++i)
         for (std::size_t j = 0; j < info.dimension(); ++j)
-            gains.push_back(info.lower[j] + (info.upper[j] - info.lower[j]) * static_cast<double>((i * 7 + j * 3) % 11) / 10.0);
+            gains.push_back(info.lower[j] + (info.upper[j] - info.lower[j]) *
+                                                static_cast<double>((i * 7 + j * 3) % 11) / 10.0);
     return gains;
 }
 
@@ -112,10 +114,12 @@ int main(int argc, char** argv) {
     g_eval = &evaluator;
     g_engine = &engine;
     benchmark::Initialize(&n, args.data());
-    benchmark::RegisterBenchmark(one_step ? "BM_DistributedBatch/one_step" : "BM_DistributedBatch", BM_DistributedBatch)
+    benchmark::RegisterBenchmark(one_step ? "BM_DistributedBatch/one_step" : "BM_DistributedBatch",
+                                 BM_DistributedBatch)
         ->UseRealTime()
         ->Unit(benchmark::kMicrosecond);
-    benchmark::RegisterBenchmark(one_step ? "BM_LocalShare/one_step" : "BM_LocalShare", BM_LocalShare)
+    benchmark::RegisterBenchmark(one_step ? "BM_LocalShare/one_step" : "BM_LocalShare",
+                                 BM_LocalShare)
         ->UseRealTime()
         ->Unit(benchmark::kMicrosecond);
     benchmark::RunSpecifiedBenchmarks();

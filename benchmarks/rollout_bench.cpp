@@ -3,10 +3,9 @@
 // PSO run, and the PSO's own overhead per iteration.
 // Run: build/bin/rollout_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
+#include <tbb/info.h>
 
 #include <algorithm>
-
-#include <tbb/info.h>
 
 #include "core/batch_rollout.hpp"
 #include "core/cost_engine.hpp"
@@ -38,7 +37,8 @@ void BM_Rollout(benchmark::State& state, ControllerKind kind, SimulationMode mod
 // 1e-6 so no two are alike, every metric summed: the like-for-like counterpart of BM_Rollout.
 // `spread` 0.3: gains spread ±30% around the paper's and only the cost's metric summed, as a
 // tuner sees them (lanes then sit in different quadrants of the sine: both kernels run).
-void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget target, double spread) {
+void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget target,
+                     double spread) {
     const auto& targets = available_simd_targets();
     if (std::find(targets.begin(), targets.end(), target) == targets.end()) {
         state.SkipWithError("SIMD target not available on this CPU");
@@ -51,11 +51,14 @@ void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget ta
     std::vector<double> gains;
     for (int i = 0; i < kLanes; ++i)
         for (std::size_t j = 0; j < dim; ++j) {
-            const double u = ((i * 7 + static_cast<int>(j) * 3) % kLanes) / (kLanes - 1.0);  // in [0, 1]
-            gains.push_back(info.paper_gains[j] * (spread > 0 ? 1 + spread * (2 * u - 1) : 1 + 1e-6 * i));
+            const double u =
+                ((i * 7 + static_cast<int>(j) * 3) % kLanes) / (kLanes - 1.0);  // in [0, 1]
+            gains.push_back(info.paper_gains[j] *
+                            (spread > 0 ? 1 + spread * (2 * u - 1) : 1 + 1e-6 * i));
         }
     std::vector<RolloutJob> jobs;
-    for (int i = 0; i < kLanes; ++i) jobs.push_back({std::span<const double>(gains).subspan(i * dim, dim), &s.plant});
+    for (int i = 0; i < kLanes; ++i)
+        jobs.push_back({std::span<const double>(gains).subspan(i * dim, dim), &s.plant});
     std::vector<RolloutResult> results(kLanes);
     const MetricMask metrics = spread > 0 ? cost_metrics(s) : kEveryMetric;
     for (auto _ : state) {
@@ -68,12 +71,14 @@ void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget ta
 // 30 gain vectors (one PSO swarm) on hardware-robust: 240 rollouts per batch.
 void BM_BatchHardwareRobust(benchmark::State& state) {
     const int threads = static_cast<int>(state.range(0));
-    CostEngine engine(scenario_named("hardware-robust", SimulationMode::zoh), ControllerKind::astsmc, threads);
+    CostEngine engine(scenario_named("hardware-robust", SimulationMode::zoh),
+                      ControllerKind::astsmc, threads);
     const auto& info = controller_info(ControllerKind::astsmc);
     std::vector<double> gains;
     for (int i = 0; i < 30; ++i)
         for (std::size_t j = 0; j < info.dimension(); ++j)
-            gains.push_back(info.lower[j] + (info.upper[j] - info.lower[j]) * ((i * 7 + j * 3) % 11) / 10.0);
+            gains.push_back(info.lower[j] +
+                            (info.upper[j] - info.lower[j]) * ((i * 7 + j * 3) % 11) / 10.0);
     std::vector<double> costs(30);
     for (auto _ : state) {
         engine.evaluate(gains, costs);
@@ -87,11 +92,14 @@ void BM_BatchHardwareRobust(benchmark::State& state) {
 // evaluations (100 iterations of 30 particles) on paper-nominal, through the cost engine.
 void BM_PsoPaperNominal(benchmark::State& state) {
     const int threads = static_cast<int>(state.range(0));
-    CostEngine engine(scenario_named("paper-nominal", SimulationMode::zoh), ControllerKind::stsmc, threads);
+    CostEngine engine(scenario_named("paper-nominal", SimulationMode::zoh), ControllerKind::stsmc,
+                      threads);
     opt::Problem p;
     p.lower = controller_info(ControllerKind::stsmc).lower;
     p.upper = controller_info(ControllerKind::stsmc).upper;
-    p.objective = [&engine](std::span<const double> x, std::span<double> f) { engine.evaluate(x, f); };
+    p.objective = [&engine](std::span<const double> x, std::span<double> f) {
+        engine.evaluate(x, f);
+    };
     const opt::Pso pso(opt::PsoOptions::preset_named("paper"));
     opt::RunOptions o;
     o.seed = 1;
@@ -127,20 +135,27 @@ BENCHMARK_CAPTURE(BM_Rollout, stsmc_zoh, ControllerKind::stsmc, SimulationMode::
 BENCHMARK_CAPTURE(BM_Rollout, astsmc_zoh, ControllerKind::astsmc, SimulationMode::zoh);
 BENCHMARK_CAPTURE(BM_Rollout, smc_continuous, ControllerKind::smc, SimulationMode::continuous);
 BENCHMARK_CAPTURE(BM_Rollout, stsmc_continuous, ControllerKind::stsmc, SimulationMode::continuous);
-BENCHMARK_CAPTURE(BM_Rollout, astsmc_continuous, ControllerKind::astsmc, SimulationMode::continuous);
+BENCHMARK_CAPTURE(BM_Rollout, astsmc_continuous, ControllerKind::astsmc,
+                  SimulationMode::continuous);
 BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh, ControllerKind::smc, SimdTarget::avx2, 0.0);
 BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh, ControllerKind::stsmc, SimdTarget::avx2, 0.0);
 BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh, ControllerKind::astsmc, SimdTarget::avx2, 0.0);
 BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_spread, ControllerKind::smc, SimdTarget::avx2, 0.3);
 BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread, ControllerKind::stsmc, SimdTarget::avx2, 0.3);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_spread, ControllerKind::astsmc, SimdTarget::avx2, 0.3);
+BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_spread, ControllerKind::astsmc, SimdTarget::avx2,
+                  0.3);
 BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_avx512, ControllerKind::smc, SimdTarget::avx512, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_avx512, ControllerKind::stsmc, SimdTarget::avx512, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_avx512, ControllerKind::astsmc, SimdTarget::avx512, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread_avx512, ControllerKind::stsmc, SimdTarget::avx512, 0.3);
+BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_avx512, ControllerKind::stsmc, SimdTarget::avx512,
+                  0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_avx512, ControllerKind::astsmc, SimdTarget::avx512,
+                  0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread_avx512, ControllerKind::stsmc,
+                  SimdTarget::avx512, 0.3);
 BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_generic, ControllerKind::smc, SimdTarget::generic, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_generic, ControllerKind::stsmc, SimdTarget::generic, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_generic, ControllerKind::astsmc, SimdTarget::generic, 0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_generic, ControllerKind::stsmc, SimdTarget::generic,
+                  0.0);
+BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_generic, ControllerKind::astsmc, SimdTarget::generic,
+                  0.0);
 BENCHMARK(BM_BatchHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoPaperNominal)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoOverheadPerIteration)->Unit(benchmark::kMicrosecond);

@@ -4,6 +4,7 @@
 // code outside the target's namespace, but for libstdc++'s std::experimental::simd, which is
 // built to be compiled for several targets in one program (core/lanes.hpp explains).
 #include "core/batch_kernel.hpp"
+
 #include "core/lanes_simd.hpp"
 
 #define PENDULUM_CAT_(a, b) a##b

@@ -12,7 +12,7 @@ namespace {
 
 bool cpu_has_avx2() {
 #if defined(PENDULUM_HAVE_AVX2_KERNEL) && (defined(__x86_64__) || defined(__i386__))
-    __builtin_cpu_init();  // needed if this first runs from a static initialiser
+    __builtin_cpu_init();                   // needed if this first runs from a static initialiser
     return __builtin_cpu_supports("avx2");  // also checks that the OS saves the AVX state
 #else
     return false;
@@ -47,9 +47,12 @@ constexpr int kMaxWidth = 16;
 
 std::string_view simd_target_name(SimdTarget target) {
     switch (target) {
-        case SimdTarget::generic: return "generic";
-        case SimdTarget::avx2: return "avx2";
-        case SimdTarget::avx512: return "avx512";
+        case SimdTarget::generic:
+            return "generic";
+        case SimdTarget::avx2:
+            return "avx2";
+        case SimdTarget::avx512:
+            return "avx512";
     }
     return "?";
 }

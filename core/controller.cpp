@@ -1,7 +1,8 @@
 #include "core/controller.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "core/errors.hpp"
 

@@ -15,7 +15,7 @@ struct ControllerInfo {
     std::string_view name;
     std::string_view description;
     std::vector<std::string> gain_names;
-    std::vector<double> lower;        // default tuning box
+    std::vector<double> lower;  // default tuning box
     std::vector<double> upper;
     std::vector<double> paper_gains;  // the paper's Table 3
 

@@ -1,13 +1,14 @@
 #include "core/cost_engine.hpp"
 
-#include <algorithm>
-#include <cmath>
 #include <fmt/format.h>
-#include <stdexcept>
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
 
 #include "core/batch_rollout.hpp"
 #include "core/simulator.hpp"
@@ -43,15 +44,16 @@ std::vector<std::optional<double>> CostEngine::evaluate_raw(std::span<const doub
 }
 
 std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<const double> gains,
-                                                                   std::size_t count, std::size_t begin,
+                                                                   std::size_t count,
+                                                                   std::size_t begin,
                                                                    std::size_t end) {
     if (gains.size() != count * dimension_)
         throw std::invalid_argument(fmt::format("CostEngine: {} values for {} gain vectors of {}",
                                                 gains.size(), count, dimension_));
     const std::size_t variants = plants_.size();
     if (begin > end || end > count * variants)
-        throw std::invalid_argument(fmt::format("CostEngine: jobs [{}, {}) outside the batch's {}", begin, end,
-                                                count * variants));
+        throw std::invalid_argument(fmt::format("CostEngine: jobs [{}, {}) outside the batch's {}",
+                                                begin, end, count * variants));
     // One slot per (gain vector, plant) job, in that order; filled in any order. A gain vector
     // with a non-finite entry is not run: its slots stay nullopt.
     std::vector<std::optional<double>> per_plant(end - begin);
@@ -74,7 +76,8 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
     const MetricMask wanted = cost_metrics(scenario_);
     const auto run_group = [&](std::size_t group) {
         const std::size_t first = group * width;
-        const auto group_jobs = std::span(jobs).subspan(first, std::min(width, jobs.size() - first));
+        const auto group_jobs =
+            std::span(jobs).subspan(first, std::min(width, jobs.size() - first));
         RolloutResult results[kMaxBatchWidth];
         // A lone job (a one-point method such as NLopt's, or the last of a batch) runs on the
         // one-lane kernel: same bits, without paying for the padding lanes.
@@ -91,18 +94,20 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
     arena_->execute([&] {
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups, 1),
                           [&](const tbb::blocked_range<std::size_t>& range) {
-                              for (std::size_t g = range.begin(); g != range.end(); ++g) run_group(g);
+                              for (std::size_t g = range.begin(); g != range.end(); ++g)
+                                  run_group(g);
                           });
     });
     return per_plant;
 }
 
-std::vector<std::optional<double>> CostEngine::finish_batch(std::span<const std::optional<double>> per_plant,
-                                                            std::size_t count) {
+std::vector<std::optional<double>> CostEngine::finish_batch(
+    std::span<const std::optional<double>> per_plant, std::size_t count) {
     const std::size_t variants = plants_.size();
     if (per_plant.size() != count * variants)
-        throw std::invalid_argument(fmt::format("CostEngine: {} per-plant costs for {} gain vectors of {} plants",
-                                                per_plant.size(), count, variants));
+        throw std::invalid_argument(
+            fmt::format("CostEngine: {} per-plant costs for {} gain vectors of {} plants",
+                        per_plant.size(), count, variants));
     std::vector<std::optional<double>> out(count);
     for (std::size_t i = 0; i < count; ++i)
         out[i] = aggregate_costs(scenario_, per_plant.subspan(i * variants, variants));

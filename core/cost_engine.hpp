@@ -4,6 +4,8 @@
 // kernel (core/batch_rollout.hpp), one group per TBB task; in continuous mode one job per task.
 // Results are written by index, and a job's result does not depend on its group, so any thread
 // count gives the same bits, and the same bits as `evaluate_scenario`.
+#include <tbb/task_arena.h>
+
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -11,17 +13,14 @@
 #include <span>
 #include <vector>
 
-#include <tbb/task_arena.h>
-
 #include "core/batch_rollout.hpp"
 #include "core/controller.hpp"
 #include "core/scenario.hpp"
 
-
 namespace pendulum {
 
 class CostEngine {
-public:
+  public:
     // What an optimiser sees for a diverged (or non-finite) evaluation (SPEC §3).
     static constexpr double kDivergencePenalty = 1e9;
 
@@ -53,15 +52,16 @@ public:
     // k / plants() on plant variant k % plants(). Any split of the jobs gives the same bits.
     std::size_t plants() const { return plants_.size(); }
     // Per-plant costs of jobs [begin, end) (nullopt: diverged, or a non-finite gain vector).
-    std::vector<std::optional<double>> evaluate_plant_jobs(std::span<const double> gains, std::size_t count,
-                                                           std::size_t begin, std::size_t end);
+    std::vector<std::optional<double>> evaluate_plant_jobs(std::span<const double> gains,
+                                                           std::size_t count, std::size_t begin,
+                                                           std::size_t end);
     // Aggregates count × plants() per-plant costs into `count` scenario costs, as evaluate_raw.
-    std::vector<std::optional<double>> finish_batch(std::span<const std::optional<double>> per_plant,
-                                                    std::size_t count);
+    std::vector<std::optional<double>> finish_batch(
+        std::span<const std::optional<double>> per_plant, std::size_t count);
     // The penalty rule of evaluate(): raw cost → what an optimiser sees.
     static void penalise(std::span<const std::optional<double>> raw, std::span<double> costs);
 
-private:
+  private:
     Scenario scenario_;
     ControllerKind controller_;
     std::size_t dimension_;

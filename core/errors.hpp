@@ -9,7 +9,7 @@ namespace pendulum {
 // what() reads "SOURCE: FIELD: PROBLEM", e.g. "paper.json: disturbance[1].frequency: must be > 0",
 // so that one line on stderr names the file and the field.
 class InputError : public std::runtime_error {
-public:
+  public:
     InputError(std::string source, std::string field, std::string problem)
         : std::runtime_error(compose(source, field, problem)),
           source_(std::move(source)),
@@ -20,7 +20,7 @@ public:
     const std::string& field() const noexcept { return field_; }
     const std::string& problem() const noexcept { return problem_; }
 
-private:
+  private:
     static std::string compose(const std::string& source, const std::string& field,
                                const std::string& problem) {
         std::string out;

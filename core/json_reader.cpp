@@ -1,8 +1,9 @@
 #include "core/json_reader.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <filesystem>
-#include <fmt/format.h>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -39,7 +40,8 @@ void ObjectReader::allow_only(std::initializer_list<std::string_view> keys) cons
         bool known = false;
         for (auto k : keys) known = known || (k == it.key());
         if (!known)
-            fail(field(it.key()), fmt::format("unknown key (expected one of: {})", fmt::join(keys, ", ")));
+            fail(field(it.key()),
+                 fmt::format("unknown key (expected one of: {})", fmt::join(keys, ", ")));
     }
 }
 
@@ -79,7 +81,8 @@ void require_non_negative(const ObjectReader& r, const std::string& key, double 
 
 std::string read_text_file(const std::string& path, const std::string& what) {
     std::error_code ec;
-    if (std::filesystem::is_directory(path, ec)) throw InputError(path, "", "is a directory, not a " + what);
+    if (std::filesystem::is_directory(path, ec))
+        throw InputError(path, "", "is a directory, not a " + what);
     std::ifstream in(path, std::ios::binary);
     if (!in) throw InputError(path, "", "cannot open " + what + " (missing or unreadable)");
     std::stringstream buf;
@@ -111,7 +114,8 @@ std::string frame_path(const std::vector<Frame>& frames) {
 // part after the position; other nlohmann messages lose only their "[json.exception.*] " tag.
 std::string parse_error_reason(const std::string& what) {
     if (const auto column = what.find("column "); column != std::string::npos)
-        if (const auto colon = what.find(": ", column); colon != std::string::npos) return what.substr(colon + 2);
+        if (const auto colon = what.find(": ", column); colon != std::string::npos)
+            return what.substr(colon + 2);
     if (const auto tag = what.find("] "); tag != std::string::npos) return what.substr(tag + 2);
     return what;
 }
@@ -173,13 +177,15 @@ Json parse_strict_json(const std::string& text, const std::string& source) {
         return j;
     } catch (const Json::parse_error& e) {
         const auto [line, col] = line_and_column(text, e.byte);
-        throw InputError(source, fmt::format("line {}, column {}", line, col), "invalid JSON: " + parse_error_reason(e.what()));
+        throw InputError(source, fmt::format("line {}, column {}", line, col),
+                         "invalid JSON: " + parse_error_reason(e.what()));
     } catch (const Json::exception& e) {
         // e.g. out_of_range.406, "number overflow parsing '1e400'": no position comes with it,
         // so find the quoted token in the text.
         const std::string what = e.what();
         std::string field;
-        if (const auto open = what.rfind(" '"), close = what.rfind('\''); open != std::string::npos && close > open + 2) {
+        if (const auto open = what.rfind(" '"), close = what.rfind('\'');
+            open != std::string::npos && close > open + 2) {
             const std::string token = what.substr(open + 2, close - open - 2);
             if (const auto at = text.find(token); at != std::string::npos) {
                 const auto [line, col] = line_and_column(text, at + 1);

@@ -21,7 +21,7 @@ std::string read_text_file(const std::string& path, const std::string& what);
 
 // Reads one JSON object, field by field, with the path of each field for messages.
 class ObjectReader {
-public:
+  public:
     ObjectReader(const Json& j, std::string path, const std::string& source);
 
     [[noreturn]] void fail(const std::string& field, const std::string& problem) const;
@@ -35,7 +35,7 @@ public:
     std::optional<std::string> string(const std::string& key) const;
     std::string required_string(const std::string& key) const;
 
-private:
+  private:
     const Json& j_;
     std::string path_;
     const std::string& source_;

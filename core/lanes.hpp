@@ -64,7 +64,8 @@ struct Lanes<1> {
 
 // Lane-wise helpers with the exact semantics of the scalar code they stand for.
 template <class L>
-PENDULUM_SIMD_INLINE typename L::D abs(typename L::D x) {  // std::fabs: clears the sign bit (NaN stays NaN)
+PENDULUM_SIMD_INLINE typename L::D abs(
+    typename L::D x) {  // std::fabs: clears the sign bit (NaN stays NaN)
     return L::from_bits(L::bits(x) & INT64_MAX);
 }
 
@@ -72,9 +73,13 @@ PENDULUM_SIMD_INLINE typename L::D abs(typename L::D x) {  // std::fabs: clears 
 // keep the first argument, unlike maxpd / minpd; spelled out so every pack behaves as the
 // standard library does.
 template <class L>
-PENDULUM_SIMD_INLINE typename L::D max(typename L::D a, typename L::D b) { return L::select(a < b, b, a); }
+PENDULUM_SIMD_INLINE typename L::D max(typename L::D a, typename L::D b) {
+    return L::select(a < b, b, a);
+}
 template <class L>
-PENDULUM_SIMD_INLINE typename L::D min(typename L::D a, typename L::D b) { return L::select(b < a, b, a); }
+PENDULUM_SIMD_INLINE typename L::D min(typename L::D a, typename L::D b) {
+    return L::select(b < a, b, a);
+}
 
 // sgn with sgn(0) = 0 (SPEC §2), as the double (s > 0) − (s < 0).
 template <class L>

@@ -69,7 +69,8 @@ struct Lanes {
     }
     [[gnu::always_inline]] static M nonzero(I x) {
         M r;
-        for (int p = 0; p < parts; ++p) r.v[p] = stdx::__proposed::static_simd_cast<NativeD>(x.v[p] != 0);
+        for (int p = 0; p < parts; ++p)
+            r.v[p] = stdx::__proposed::static_simd_cast<NativeD>(x.v[p] != 0);
         return r;
     }
     [[gnu::always_inline]] static M mask_and(M a, M b) {
@@ -94,23 +95,29 @@ struct Lanes {
         for (int p = 1; p < parts; ++p) acc = acc && m.v[p];
         return stdx::all_of(acc);
     }
-    [[gnu::always_inline]] static double lane(D x, int i) { return x.v[i / kNativeWidth][i % kNativeWidth]; }
-    [[gnu::always_inline]] static bool lane(M m, int i) { return m.v[i / kNativeWidth][i % kNativeWidth]; }
-    [[gnu::always_inline]] static void set_lane(D& x, int i, double v) { x.v[i / kNativeWidth][i % kNativeWidth] = v; }
+    [[gnu::always_inline]] static double lane(D x, int i) {
+        return x.v[i / kNativeWidth][i % kNativeWidth];
+    }
+    [[gnu::always_inline]] static bool lane(M m, int i) {
+        return m.v[i / kNativeWidth][i % kNativeWidth];
+    }
+    [[gnu::always_inline]] static void set_lane(D& x, int i, double v) {
+        x.v[i / kNativeWidth][i % kNativeWidth] = v;
+    }
 
     // Lane-wise operators, as the scalar pack has them built in.
-#define PENDULUM_SIMD_BINARY(T, OP, RHS, RESULT)          \
-    [[gnu::always_inline]] friend RESULT operator OP(T a, RHS b) {               \
-        RESULT r;                                         \
+#define PENDULUM_SIMD_BINARY(T, OP, RHS, RESULT)                       \
+    [[gnu::always_inline]] friend RESULT operator OP(T a, RHS b) {     \
+        RESULT r;                                                      \
         for (int p = 0; p < parts; ++p) r.v[p] = a.v[p] OP part(b, p); \
-        return r;                                         \
+        return r;                                                      \
     }
-#define PENDULUM_SIMD_ARITH(OP)                                                   \
-    PENDULUM_SIMD_BINARY(D, OP, D, D)                                             \
-    PENDULUM_SIMD_BINARY(D, OP, double, D)                                        \
-    [[gnu::always_inline]] friend D operator OP(double a, D b) {                                         \
-        for (int p = 0; p < parts; ++p) b.v[p] = NativeD(a) OP b.v[p];            \
-        return b;                                                                 \
+#define PENDULUM_SIMD_ARITH(OP)                                        \
+    PENDULUM_SIMD_BINARY(D, OP, D, D)                                  \
+    PENDULUM_SIMD_BINARY(D, OP, double, D)                             \
+    [[gnu::always_inline]] friend D operator OP(double a, D b) {       \
+        for (int p = 0; p < parts; ++p) b.v[p] = NativeD(a) OP b.v[p]; \
+        return b;                                                      \
     }
     PENDULUM_SIMD_ARITH(+)
     PENDULUM_SIMD_ARITH(-)
@@ -137,9 +144,11 @@ struct Lanes {
         return a;
     }
 
-private:
+  private:
     template <class T>
-    [[gnu::always_inline]] static auto part(const T& x, int p) { return x.v[p]; }
+    [[gnu::always_inline]] static auto part(const T& x, int p) {
+        return x.v[p];
+    }
     [[gnu::always_inline]] static NativeD part(double x, int) { return NativeD(x); }
     [[gnu::always_inline]] static NativeI part(std::int64_t x, int) { return NativeI(x); }
     [[gnu::always_inline]] static int part(int x, int) { return x; }

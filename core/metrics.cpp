@@ -6,17 +6,28 @@ namespace pendulum {
 
 std::string_view metric_name(Metric m) {
     switch (m) {
-        case Metric::itae: return "itae";
-        case Metric::iae: return "iae";
-        case Metric::ise: return "ise";
-        case Metric::itse: return "itse";
-        case Metric::rmse: return "rmse";
-        case Metric::steady_state_error_deg: return "steady_state_error_deg";
-        case Metric::settling_time: return "settling_time";
-        case Metric::overshoot_pct: return "overshoot_pct";
-        case Metric::chattering: return "chattering";
-        case Metric::control_energy: return "control_energy";
-        case Metric::peak_u: return "peak_u";
+        case Metric::itae:
+            return "itae";
+        case Metric::iae:
+            return "iae";
+        case Metric::ise:
+            return "ise";
+        case Metric::itse:
+            return "itse";
+        case Metric::rmse:
+            return "rmse";
+        case Metric::steady_state_error_deg:
+            return "steady_state_error_deg";
+        case Metric::settling_time:
+            return "settling_time";
+        case Metric::overshoot_pct:
+            return "overshoot_pct";
+        case Metric::chattering:
+            return "chattering";
+        case Metric::control_energy:
+            return "control_energy";
+        case Metric::peak_u:
+            return "peak_u";
     }
     return "?";
 }
@@ -29,17 +40,28 @@ std::optional<Metric> parse_metric(std::string_view name) {
 
 std::optional<double> Metrics::get(Metric m) const {
     switch (m) {
-        case Metric::itae: return itae;
-        case Metric::iae: return iae;
-        case Metric::ise: return ise;
-        case Metric::itse: return itse;
-        case Metric::rmse: return rmse;
-        case Metric::steady_state_error_deg: return steady_state_error_deg;
-        case Metric::settling_time: return settling_time;
-        case Metric::overshoot_pct: return overshoot_pct;
-        case Metric::chattering: return chattering;
-        case Metric::control_energy: return control_energy;
-        case Metric::peak_u: return peak_u;
+        case Metric::itae:
+            return itae;
+        case Metric::iae:
+            return iae;
+        case Metric::ise:
+            return ise;
+        case Metric::itse:
+            return itse;
+        case Metric::rmse:
+            return rmse;
+        case Metric::steady_state_error_deg:
+            return steady_state_error_deg;
+        case Metric::settling_time:
+            return settling_time;
+        case Metric::overshoot_pct:
+            return overshoot_pct;
+        case Metric::chattering:
+            return chattering;
+        case Metric::control_energy:
+            return control_energy;
+        case Metric::peak_u:
+            return peak_u;
     }
     return std::nullopt;
 }

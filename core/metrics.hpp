@@ -19,9 +19,10 @@
 namespace pendulum {
 
 inline constexpr Metric kAllMetrics[] = {
-    Metric::itae,          Metric::iae,           Metric::ise,        Metric::itse,
-    Metric::rmse,          Metric::steady_state_error_deg,            Metric::settling_time,
-    Metric::overshoot_pct, Metric::chattering,    Metric::control_energy, Metric::peak_u,
+    Metric::itae,           Metric::iae,           Metric::ise,
+    Metric::itse,           Metric::rmse,          Metric::steady_state_error_deg,
+    Metric::settling_time,  Metric::overshoot_pct, Metric::chattering,
+    Metric::control_energy, Metric::peak_u,
 };
 
 // Every metric: what `rollout` and `simulate` report.
@@ -56,7 +57,7 @@ Metrics finish_metrics(const MetricSums& sums, const MetricsSetup& setup);
 // Feeds on samples k = 0..N in order. The scalar instance of the accumulator the batched
 // rollout runs (core/metrics_accumulator.hpp), so the two sum alike.
 class MetricsAccumulator : public simd::BasicMetricsAccumulator<simd::Lanes<1>> {
-public:
+  public:
     // step_delta: Δ = θd − θ(0) for a step reference; nullopt for a sine reference.
     MetricsAccumulator(double h, double horizon, std::optional<double> step_delta)
         : BasicMetricsAccumulator(metrics_setup(h, horizon, step_delta)) {}

@@ -58,7 +58,7 @@ inline namespace PENDULUM_SIMD_TARGET {
 // y_{k+1})/2 accumulated in k order). t and θd are the same for every lane.
 template <class L>
 class BasicMetricsAccumulator {
-public:
+  public:
     using D = typename L::D;
 
     explicit BasicMetricsAccumulator(const MetricsSetup& setup)
@@ -130,7 +130,7 @@ public:
         return s;
     }
 
-private:
+  private:
     // (not metric_bit: this code calls nothing from outside its target's namespace, lanes.hpp)
     bool wants(Metric m) const { return ((setup_.wanted >> static_cast<int>(m)) & 1) != 0; }
 

@@ -44,7 +44,7 @@ struct RolloutSetup {
 
 // One lane: the gains, as the law uses them, and the simulated plant.
 struct LaneSpec {
-    double c, ka, kb;  // (c, k) | (c, k1, k2) | (c, k3, k4); kb = 0 for smc
+    double c, ka, kb;             // (c, k) | (c, k1, k2) | (c, k3, k4); kb = 0 for smc
     double n_over_J, h_n_over_J;  // astsmc's adaptation rate n/J (nominal J), and h·n/J
     double km, C, mdg, J;         // simulated plant; mdg = (m·d)·g
 };
@@ -116,9 +116,9 @@ struct LanePacks {
 // θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (SPEC §3), with sin θ supplied so the law
 // and the plant share one sine per stage.
 template <class L>
-PENDULUM_SIMD_INLINE typename L::D plant_acceleration(const LanePacks<L>& p, typename L::D sin_theta,
-                                                      typename L::D omega, typename L::D u,
-                                                      double phi) {
+PENDULUM_SIMD_INLINE typename L::D plant_acceleration(const LanePacks<L>& p,
+                                                      typename L::D sin_theta, typename L::D omega,
+                                                      typename L::D u, double phi) {
     return (p.km * u + phi - p.C * omega - p.mdg * sin_theta) / p.J;
 }
 

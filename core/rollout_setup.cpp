@@ -53,11 +53,13 @@ RolloutProblem::RolloutProblem(const Scenario& sc, MetricMask wanted)
     s.J = nominal.J;
 
     std::optional<double> step_delta;
-    if (sc.reference.kind == Reference::Kind::step) step_delta = sc.reference.value - sc.initial.theta;
+    if (sc.reference.kind == Reference::Kind::step)
+        step_delta = sc.reference.value - sc.initial.theta;
     s.metrics = metrics_setup(sc.dt, sc.horizon, step_delta, wanted);
 }
 
-LaneSpec lane_spec(const Scenario& sc, std::span<const double> gains, const PlantParams& simulated) {
+LaneSpec lane_spec(const Scenario& sc, std::span<const double> gains,
+                   const PlantParams& simulated) {
     const double J = sc.plant.J;  // the law's (nominal) J
     LaneSpec l{};
     l.c = gains[0];

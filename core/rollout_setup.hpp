@@ -14,14 +14,14 @@ namespace pendulum {
 // disturbance list the setup points to, in place for short lists, so a scalar rollout
 // allocates nothing.
 class RolloutProblem {
-public:
+  public:
     explicit RolloutProblem(const Scenario& scenario, MetricMask wanted = kEveryMetric);
     RolloutProblem(const RolloutProblem&) = delete;  // setup_ points into *this
     RolloutProblem& operator=(const RolloutProblem&) = delete;
 
     const RolloutSetup& setup() const { return setup_; }
 
-private:
+  private:
     static constexpr int kInlineDisturbances = 4;
     DisturbanceTerm inline_disturbances_[kInlineDisturbances];
     std::vector<DisturbanceTerm> more_disturbances_;

@@ -1,7 +1,8 @@
 #include "core/scenario.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"
@@ -75,7 +76,9 @@ Disturbance read_disturbance(const ObjectReader& r) {
 
 }  // namespace
 
-std::string_view mode_name(SimulationMode m) { return m == SimulationMode::zoh ? "zoh" : "continuous"; }
+std::string_view mode_name(SimulationMode m) {
+    return m == SimulationMode::zoh ? "zoh" : "continuous";
+}
 std::string_view aggregate_name(Aggregate a) { return a == Aggregate::mean ? "mean" : "max"; }
 
 Scenario parse_scenario(const std::string& json_text, const std::string& source) {
@@ -90,7 +93,8 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
     if (s.name.empty()) r.fail("name", "must not be empty");
     s.description = r.string("description").value_or("");
 
-    if (r.has("plant")) read_plant_fields(ObjectReader(r.at("plant"), "plant", source), s.plant, false);
+    if (r.has("plant"))
+        read_plant_fields(ObjectReader(r.at("plant"), "plant", source), s.plant, false);
 
     if (!r.has("reference")) r.fail("reference", "is required");
     s.reference = read_reference(ObjectReader(r.at("reference"), "reference", source));
@@ -135,8 +139,8 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
         const Json& list = r.at("disturbance");
         if (!list.is_array()) r.fail("disturbance", "must be an array, got " + type_name(list));
         for (std::size_t i = 0; i < list.size(); ++i)
-            s.disturbances.push_back(read_disturbance(
-                ObjectReader(list[i], fmt::format("disturbance[{}]", i), source)));
+            s.disturbances.push_back(
+                read_disturbance(ObjectReader(list[i], fmt::format("disturbance[{}]", i), source)));
     }
 
     if (r.has("plant_variants")) {
@@ -144,8 +148,8 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
         if (!list.is_array()) r.fail("plant_variants", "must be an array, got " + type_name(list));
         for (std::size_t i = 0; i < list.size(); ++i) {
             PlantFactors f;
-            read_plant_fields(ObjectReader(list[i], fmt::format("plant_variants[{}]", i), source), f,
-                              true);
+            read_plant_fields(ObjectReader(list[i], fmt::format("plant_variants[{}]", i), source),
+                              f, true);
             s.plant_variants.push_back(f);
         }
     }

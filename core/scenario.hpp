@@ -13,14 +13,14 @@ namespace pendulum {
 
 struct Reference {
     enum class Kind { step, sine } kind = Kind::step;
-    double value = 0;  // step
+    double value = 0;                                 // step
     double offset = 0, amplitude = 0, frequency = 0;  // sine: θd = O + A·sin(2πF·t)
 };
 
 struct Disturbance {
     enum class Kind { step, sine } kind = Kind::step;
     double start = 0;
-    double value = 0;                    // step: φ += value for t ≥ start
+    double value = 0;                     // step: φ += value for t ≥ start
     double amplitude = 0, frequency = 0;  // sine: φ += A·sin(2πF·t) for t ≥ start
 };
 

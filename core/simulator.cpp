@@ -41,7 +41,8 @@ inline Derivative augmented_rhs(const RolloutSetup& setup, const simd::LanePacks
 }
 
 template <ControllerKind K, class Observer>
-RolloutResult rollout_continuous(const RolloutSetup& setup, const LaneSpec& lane, Observer&& observe) {
+RolloutResult rollout_continuous(const RolloutSetup& setup, const LaneSpec& lane,
+                                 Observer&& observe) {
     const simd::LanePacks<S> p(&lane);
     const double h = setup.h, h2 = h / 2, h6 = h / 6;
     const std::int64_t N = setup.steps;
@@ -83,7 +84,8 @@ RolloutResult rollout_mode(SimulationMode mode, const RolloutSetup& setup, const
 template <ControllerKind K>
 RolloutResult dispatch_observer(SimulationMode mode, const RolloutSetup& setup,
                                 const LaneSpec& lane, std::vector<TrajectorySample>* trajectory) {
-    if (trajectory) return rollout_mode<K>(mode, setup, lane, TrajectoryRecorder{setup, *trajectory});
+    if (trajectory)
+        return rollout_mode<K>(mode, setup, lane, TrajectoryRecorder{setup, *trajectory});
     return rollout_mode<K>(mode, setup, lane, simd::NoSampleObserver{});
 }
 
@@ -105,14 +107,16 @@ RolloutResult rollout(const Scenario& scenario, ControllerKind controller,
         case ControllerKind::stsmc:
             return dispatch_observer<ControllerKind::stsmc>(scenario.mode, setup, lane, trajectory);
         case ControllerKind::astsmc:
-            return dispatch_observer<ControllerKind::astsmc>(scenario.mode, setup, lane, trajectory);
+            return dispatch_observer<ControllerKind::astsmc>(scenario.mode, setup, lane,
+                                                             trajectory);
     }
     return {true, 0, {}};
 }
 
 double weighted_cost(const Scenario& scenario, const Metrics& metrics) {
     double cost = 0.0;
-    for (const auto& term : scenario.cost) cost += term.weight * metrics.get(term.metric).value_or(0.0);
+    for (const auto& term : scenario.cost)
+        cost += term.weight * metrics.get(term.metric).value_or(0.0);
     return cost;
 }
 
@@ -126,7 +130,8 @@ std::vector<PlantParams> simulated_plants(const Scenario& scenario) {
     if (scenario.plant_variants.empty()) return {scenario.plant};
     std::vector<PlantParams> plants;
     plants.reserve(scenario.plant_variants.size());
-    for (const auto& f : scenario.plant_variants) plants.push_back(apply_factors(scenario.plant, f));
+    for (const auto& f : scenario.plant_variants)
+        plants.push_back(apply_factors(scenario.plant, f));
     return plants;
 }
 
@@ -158,8 +163,9 @@ ScenarioEvaluation evaluate_scenario(const Scenario& scenario, ControllerKind co
     ScenarioEvaluation out;
     out.cost = aggregate_costs(scenario, costs);
     out.diverged = !out.cost.has_value();
-    const RolloutResult nominal =
-        scenario.plant_variants.empty() ? *first : rollout(scenario, controller, gains, scenario.plant);
+    const RolloutResult nominal = scenario.plant_variants.empty()
+                                      ? *first
+                                      : rollout(scenario, controller, gains, scenario.plant);
     if (!nominal.diverged) out.metrics = nominal.metrics;
     return out;
 }

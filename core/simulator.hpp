@@ -18,7 +18,7 @@ struct TrajectorySample {
 struct RolloutResult {
     bool diverged = false;
     std::int64_t diverged_at = -1;  // sample index k at which the state left the finite box
-    Metrics metrics;                 // meaningful only when !diverged
+    Metrics metrics;                // meaningful only when !diverged
 };
 
 // Rolls out `controller` with `gains` on `simulated` (the plant that moves), while the control
@@ -44,7 +44,7 @@ std::optional<double> aggregate_costs(const Scenario& scenario,
                                       std::span<const std::optional<double>> per_plant);
 
 struct ScenarioEvaluation {
-    std::optional<double> cost;      // null if any simulated plant diverged
+    std::optional<double> cost;  // null if any simulated plant diverged
     bool diverged = false;
     std::optional<Metrics> metrics;  // nominal plant's metrics; null if it diverged
 };

@@ -23,10 +23,11 @@ namespace sine_detail {
 
 // fdlibm's constants, as hex literals so they are exactly its bits.
 inline constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
-inline constexpr double kPiOver2Hi = 0x1.921fb54400000p+0;   // first 33 bits of π/2: n·hi is exact
+inline constexpr double kPiOver2Hi = 0x1.921fb54400000p+0;  // first 33 bits of π/2: n·hi is exact
 inline constexpr double kPiOver2Lo = 0x1.0b4611a626331p-34;  // π/2 − hi
-inline constexpr double kRoundingShift = 0x1.8p52;  // x + 1.5·2^52 − 1.5·2^52 rounds x to an integer
-inline constexpr double kCancellation = 0x1p-15;    // |y| below this·|n|: libm
+inline constexpr double kRoundingShift =
+    0x1.8p52;  // x + 1.5·2^52 − 1.5·2^52 rounds x to an integer
+inline constexpr double kCancellation = 0x1p-15;  // |y| below this·|n|: libm
 
 inline constexpr double S1 = -0x1.5555555555549p-3, S2 = 0x1.111111110f8a6p-7,
                         S3 = -0x1.a01a019c161d5p-13, S4 = 0x1.71de357b1fe7dp-19,
@@ -43,8 +44,8 @@ template <class L>
 PENDULUM_SIMD_INLINE typename L::D kernel_sin(typename L::D y, typename L::D tail) {
     using D = typename L::D;
     const D z = y * y, w = z * z;
-    const D p = (L::splat(S1) + z * S2) + w * (L::splat(S3) + z * S4) +
-                (w * w) * (L::splat(S5) + z * S6);
+    const D p =
+        (L::splat(S1) + z * S2) + w * (L::splat(S3) + z * S4) + (w * w) * (L::splat(S5) + z * S6);
     // y + (y·z·P + tail·u), written so that the correction is +0, not −0, when it vanishes:
     // y − (+0) keeps the sign of y = ±0 (and 0 − a is exactly −a otherwise).
     return y - ((0.0 - tail * (1.0 - 0.5 * z)) - (z * y) * p);
@@ -56,8 +57,8 @@ template <class L>
 PENDULUM_SIMD_INLINE typename L::D kernel_cos(typename L::D y, typename L::D tail) {
     using D = typename L::D;
     const D z = y * y, w = z * z;
-    const D p = (L::splat(C1) + z * C2) + w * (L::splat(C3) + z * C4) +
-                (w * w) * (L::splat(C5) + z * C6);
+    const D p =
+        (L::splat(C1) + z * C2) + w * (L::splat(C3) + z * C4) + (w * w) * (L::splat(C5) + z * C6);
     const D hz = 0.5 * z;
     const D u = 1.0 - hz;
     return u + (((1.0 - u) - hz) + (w * p - y * tail));
@@ -97,7 +98,8 @@ PENDULUM_SIMD_INLINE typename L::D sin_quadrant(typename L::D x, int quadrant_of
         for (int i = 0; i < L::width; ++i)
             if (!L::lane(fast, i)) {
                 const double xi = L::lane(x, i);
-                L::set_lane(result, i, quadrant_offset == 0 ? __builtin_sin(xi) : __builtin_cos(xi));
+                L::set_lane(result, i,
+                            quadrant_offset == 0 ? __builtin_sin(xi) : __builtin_cos(xi));
             }
     }
     return result;
@@ -106,10 +108,14 @@ PENDULUM_SIMD_INLINE typename L::D sin_quadrant(typename L::D x, int quadrant_of
 }  // namespace sine_detail
 
 template <class L>
-PENDULUM_SIMD_INLINE typename L::D sine(typename L::D x) { return sine_detail::sin_quadrant<L>(x, 0); }
+PENDULUM_SIMD_INLINE typename L::D sine(typename L::D x) {
+    return sine_detail::sin_quadrant<L>(x, 0);
+}
 
 template <class L>
-PENDULUM_SIMD_INLINE typename L::D cosine(typename L::D x) { return sine_detail::sin_quadrant<L>(x, 1); }
+PENDULUM_SIMD_INLINE typename L::D cosine(typename L::D x) {
+    return sine_detail::sin_quadrant<L>(x, 1);
+}
 
 }  // namespace PENDULUM_SIMD_TARGET
 }  // namespace pendulum::simd

@@ -1,6 +1,7 @@
 #include "optimizers/history.hpp"
 
 #include <fmt/format.h>
+
 #include <nlohmann/json.hpp>
 
 namespace opt {
@@ -9,7 +10,8 @@ namespace {
 std::vector<std::string> column_names(const Result& r) {
     std::vector<std::string> cols = {"iteration", "evaluations", "wall_time_s", "best_cost"};
     const std::size_t dim = std::max(r.best_x.size(), r.names.size());
-    for (std::size_t i = 0; i < dim; ++i) cols.push_back(i < r.names.size() ? r.names[i] : fmt::format("x{}", i + 1));
+    for (std::size_t i = 0; i < dim; ++i)
+        cols.push_back(i < r.names.size() ? r.names[i] : fmt::format("x{}", i + 1));
     return cols;
 }
 }  // namespace
@@ -17,7 +19,8 @@ std::vector<std::string> column_names(const Result& r) {
 std::string history_csv(const Result& r) {
     std::string out = fmt::format("{}\n", fmt::join(column_names(r), ","));
     for (const auto& row : r.history) {
-        out += fmt::format("{},{},{:.6f},{:.17g}", row.iteration, row.evaluations, row.wall_time_s, row.best_cost);
+        out += fmt::format("{},{},{:.6f},{:.17g}", row.iteration, row.evaluations, row.wall_time_s,
+                           row.best_cost);
         for (double x : row.best_x) out += fmt::format(",{:.17g}", x);
         out += '\n';
     }
@@ -30,7 +33,8 @@ std::string history_json(const Result& r) {
     j["columns"] = column_names(r);
     auto rows = nlohmann::ordered_json::array();
     for (const auto& row : r.history) {
-        auto a = nlohmann::ordered_json::array({row.iteration, row.evaluations, row.wall_time_s, row.best_cost});
+        auto a = nlohmann::ordered_json::array(
+            {row.iteration, row.evaluations, row.wall_time_s, row.best_cost});
         for (double x : row.best_x) a.push_back(x);
         rows.push_back(std::move(a));
     }

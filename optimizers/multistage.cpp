@@ -6,7 +6,8 @@ namespace opt {
 
 void TwoStage::run(Session& session) const {
     const std::uint64_t total = session.evaluations() + session.remaining();
-    const auto first_cap = static_cast<std::uint64_t>(std::floor(first_share_ * static_cast<double>(total)));
+    const auto first_cap =
+        static_cast<std::uint64_t>(std::floor(first_share_ * static_cast<double>(total)));
     session.set_stage_cap(std::max<std::uint64_t>(1, first_cap));
     first_->run(session);
     session.set_stage_cap(std::nullopt);

@@ -1,8 +1,9 @@
 #include "optimizers/nlopt_optimizer.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <exception>
-#include <fmt/format.h>
 #include <nlopt.hpp>
 
 #include "optimizers/rng.hpp"
@@ -23,7 +24,8 @@ bool usable(const std::string& name) {
 std::optional<nlopt::algorithm> lookup(const std::string& name) {
     for (int a = 0; a < nlopt::NUM_ALGORITHMS; ++a) {
         const auto alg = static_cast<nlopt_algorithm>(a);
-        if (const char* s = nlopt_algorithm_to_string(alg); s && name == s) return static_cast<nlopt::algorithm>(a);
+        if (const char* s = nlopt_algorithm_to_string(alg); s && name == s)
+            return static_cast<nlopt::algorithm>(a);
     }
     return std::nullopt;
 }
@@ -44,16 +46,20 @@ std::vector<AlgorithmInfo> nlopt_algorithms() {
 NloptOptimizer::NloptOptimizer(NloptOptions options) : options_(std::move(options)) {
     const auto alg = lookup(options_.algorithm);
     if (!alg || !usable(options_.algorithm))
-        throw AlgorithmError(fmt::format("unknown or unsupported NLopt algorithm '{}' (tuner --list-algos lists them)",
-                                         options_.algorithm));
+        throw AlgorithmError(fmt::format(
+            "unknown or unsupported NLopt algorithm '{}' (tuner --list-algos lists them)",
+            options_.algorithm));
     algorithm_ = static_cast<int>(*alg);
     local_ = options_.algorithm.rfind("LN_", 0) == 0;
     needs_local_ = options_.algorithm.find("MLSL") != std::string::npos;
     const auto local = lookup(options_.local_algorithm);
-    if (!local || options_.local_algorithm.rfind("LN_", 0) != 0 || !usable(options_.local_algorithm))
-        throw AlgorithmError(fmt::format("'{}' is not a derivative-free local NLopt method", options_.local_algorithm));
+    if (!local || options_.local_algorithm.rfind("LN_", 0) != 0 ||
+        !usable(options_.local_algorithm))
+        throw AlgorithmError(fmt::format("'{}' is not a derivative-free local NLopt method",
+                                         options_.local_algorithm));
     local_algorithm_ = static_cast<int>(*local);
-    if (!(options_.initial_step_fraction > 0)) throw AlgorithmError("initial step fraction must be > 0");
+    if (!(options_.initial_step_fraction > 0))
+        throw AlgorithmError("initial step fraction must be > 0");
 }
 
 std::string NloptOptimizer::name() const {
@@ -66,7 +72,8 @@ void NloptOptimizer::run(Session& session) const {
     const auto& problem = session.problem();
     const std::size_t dim = session.dimension();
     std::vector<double> step(dim);
-    for (std::size_t j = 0; j < dim; ++j) step[j] = options_.initial_step_fraction * (problem.upper[j] - problem.lower[j]);
+    for (std::size_t j = 0; j < dim; ++j)
+        step[j] = options_.initial_step_fraction * (problem.upper[j] - problem.lower[j]);
     Rng restarts(session.seed() ^ 0x9E3779B97F4A7C15ULL);
 
     for (std::uint64_t run = 0;; ++run) {
@@ -83,7 +90,8 @@ void NloptOptimizer::run(Session& session) const {
             o.set_ftol_rel(options_.ftol_rel);
         }
         if (needs_local_) {
-            nlopt::opt local(static_cast<nlopt::algorithm>(local_algorithm_), static_cast<unsigned>(dim));
+            nlopt::opt local(static_cast<nlopt::algorithm>(local_algorithm_),
+                             static_cast<unsigned>(dim));
             local.set_xtol_rel(1e-6);
             local.set_ftol_rel(1e-8);
             local.set_initial_step(step);
@@ -93,11 +101,14 @@ void NloptOptimizer::run(Session& session) const {
         std::vector<double> x(dim);
         if (run == 0 && session.x0()) {
             x = *session.x0();
-            for (std::size_t j = 0; j < dim; ++j) x[j] = std::clamp(x[j], problem.lower[j], problem.upper[j]);
+            for (std::size_t j = 0; j < dim; ++j)
+                x[j] = std::clamp(x[j], problem.lower[j], problem.upper[j]);
         } else if (run == 0) {
-            for (std::size_t j = 0; j < dim; ++j) x[j] = 0.5 * (problem.lower[j] + problem.upper[j]);
+            for (std::size_t j = 0; j < dim; ++j)
+                x[j] = 0.5 * (problem.lower[j] + problem.upper[j]);
         } else {
-            for (std::size_t j = 0; j < dim; ++j) x[j] = restarts.uniform(problem.lower[j], problem.upper[j]);
+            for (std::size_t j = 0; j < dim; ++j)
+                x[j] = restarts.uniform(problem.lower[j], problem.upper[j]);
         }
 
         std::exception_ptr failure;
@@ -131,7 +142,8 @@ void NloptOptimizer::run(Session& session) const {
 
         // NLopt's generator is per thread: seed it here, with a stream per (seed, restart) pair
         // (seed + restart would make seed s, restart r repeat seed s + 1, restart r − 1).
-        nlopt::srand(static_cast<unsigned long>(Rng(session.seed() * 0x100000001B3ULL + run).next()));
+        nlopt::srand(
+            static_cast<unsigned long>(Rng(session.seed() * 0x100000001B3ULL + run).next()));
         const std::uint64_t before = session.evaluations();
         double fmin = 0;
         try {
@@ -139,11 +151,12 @@ void NloptOptimizer::run(Session& session) const {
         } catch (const nlopt::forced_stop&) {
         } catch (const nlopt::roundoff_limited&) {
         } catch (const std::exception& e) {
-            if (!failure) throw std::runtime_error(fmt::format("NLopt {} failed: {}", name(), e.what()));
+            if (!failure)
+                throw std::runtime_error(fmt::format("NLopt {} failed: {}", name(), e.what()));
         }
         if (failure) std::rethrow_exception(failure);
-        if (!local_) return;                               // a global method spends its budget once
-        if (session.evaluations() == before) return;       // nothing more to learn
+        if (!local_) return;                          // a global method spends its budget once
+        if (session.evaluations() == before) return;  // nothing more to learn
     }
 }
 

@@ -1,17 +1,23 @@
 #include "optimizers/optimizer.hpp"
 
-#include <cmath>
 #include <fmt/format.h>
+
+#include <cmath>
 
 namespace opt {
 
 std::string_view stop_reason_name(StopReason r) {
     switch (r) {
-        case StopReason::max_evals: return "max_evals";
-        case StopReason::time_limit: return "time_limit";
-        case StopReason::target: return "target";
-        case StopReason::converged: return "converged";
-        case StopReason::interrupted: return "interrupted";
+        case StopReason::max_evals:
+            return "max_evals";
+        case StopReason::time_limit:
+            return "time_limit";
+        case StopReason::target:
+            return "target";
+        case StopReason::converged:
+            return "converged";
+        case StopReason::interrupted:
+            return "interrupted";
     }
     return "?";
 }
@@ -19,17 +25,21 @@ std::string_view stop_reason_name(StopReason r) {
 void Problem::validate() const {
     if (lower.empty()) throw std::invalid_argument("problem: dimension 0");
     if (upper.size() != lower.size())
-        throw std::invalid_argument(fmt::format("problem: {} lower and {} upper bounds", lower.size(), upper.size()));
+        throw std::invalid_argument(
+            fmt::format("problem: {} lower and {} upper bounds", lower.size(), upper.size()));
     if (!names.empty() && names.size() != lower.size())
-        throw std::invalid_argument(fmt::format("problem: {} names for {} variables", names.size(), lower.size()));
+        throw std::invalid_argument(
+            fmt::format("problem: {} names for {} variables", names.size(), lower.size()));
     for (std::size_t i = 0; i < lower.size(); ++i) {
         if (!std::isfinite(lower[i]) || !std::isfinite(upper[i]) || !(lower[i] < upper[i]))
-            throw std::invalid_argument(fmt::format("problem: bounds of variable {} must be finite with lower < upper, got [{}, {}]",
-                                                    i + 1, lower[i], upper[i]));
+            throw std::invalid_argument(fmt::format(
+                "problem: bounds of variable {} must be finite with lower < upper, got [{}, {}]",
+                i + 1, lower[i], upper[i]));
     }
     if (!objective) throw std::invalid_argument("problem: no objective");
     if (!std::isfinite(non_finite_value))
-        throw std::invalid_argument("problem: non_finite_value must be finite (it replaces NaN and inf)");
+        throw std::invalid_argument(
+            "problem: non_finite_value must be finite (it replaces NaN and inf)");
 }
 
 Session::Session(const Problem& problem, const RunOptions& options, std::uint64_t max_evals)
@@ -41,7 +51,8 @@ Session::Session(const Problem& problem, const RunOptions& options, std::uint64_
 
 double Session::now_s() const {
     if (options_.clock) return options_.clock();
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
 }
 
 double Session::elapsed_s() const { return now_s() - start_s_; }
@@ -69,7 +80,8 @@ bool Session::should_stop() {
 std::size_t Session::evaluate(std::span<const double> x, std::span<double> f) {
     const std::size_t dim = dimension();
     if (x.size() != f.size() * dim)
-        throw std::invalid_argument(fmt::format("session: {} values for {} points", x.size(), f.size()));
+        throw std::invalid_argument(
+            fmt::format("session: {} values for {} points", x.size(), f.size()));
     if (should_stop()) return 0;
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(f.size(), remaining()));
     if (n == 0) return 0;
@@ -118,7 +130,8 @@ Result Optimizer::minimize(const Problem& problem, const RunOptions& options) co
         throw AlgorithmError("target must be finite");
     if (options.x0 && options.x0->size() != problem.dimension())
         throw AlgorithmError("x0 has the wrong dimension");
-    Session session(problem, options, options.budget.max_evals.value_or(default_max_evals(problem.dimension())));
+    Session session(problem, options,
+                    options.budget.max_evals.value_or(default_max_evals(problem.dimension())));
     run(session);
     return session.finish(name());
 }
@@ -127,14 +140,17 @@ namespace {
 std::string point_by_name(const std::vector<double>& x, const std::vector<std::string>& names) {
     std::string out;
     for (std::size_t i = 0; i < x.size(); ++i)
-        out += fmt::format("{}{}={:.6g}", i ? " " : "", i < names.size() ? names[i] : fmt::format("x{}", i + 1), x[i]);
+        out += fmt::format("{}{}={:.6g}", i ? " " : "",
+                           i < names.size() ? names[i] : fmt::format("x{}", i + 1), x[i]);
     return out;
 }
 }  // namespace
 
 std::string Result::brief_report() const {
-    return fmt::format("{}: best cost {:.8g} at [{}] after {} evaluations in {:.3f} s (stopped: {})", algorithm,
-                       best_cost, point_by_name(best_x, names), evaluations, wall_time_s, stop_reason_name(stop_reason));
+    return fmt::format(
+        "{}: best cost {:.8g} at [{}] after {} evaluations in {:.3f} s (stopped: {})", algorithm,
+        best_cost, point_by_name(best_x, names), evaluations, wall_time_s,
+        stop_reason_name(stop_reason));
 }
 
 std::string Result::full_report() const {
@@ -144,8 +160,9 @@ std::string Result::full_report() const {
     for (double rel : {0.1, 0.01, 0.001}) {
         for (const auto& row : history) {
             if (row.best_cost <= best_cost + rel * std::abs(best_cost)) {
-                out += fmt::format("  within {:>5.1f}% of final after {:>6} evaluations ({:.3f} s)\n", rel * 100,
-                                   row.evaluations, row.wall_time_s);
+                out +=
+                    fmt::format("  within {:>5.1f}% of final after {:>6} evaluations ({:.3f} s)\n",
+                                rel * 100, row.evaluations, row.wall_time_s);
                 break;
             }
         }

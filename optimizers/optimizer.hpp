@@ -55,9 +55,9 @@ using Observer = std::function<void(const HistoryRow&)>;
 struct RunOptions {
     std::uint64_t seed = 1;
     Budget budget;
-    Observer observer;                           // after every history row; keep it cheap
-    const std::atomic<bool>* cancel = nullptr;   // set to stop at the next iteration
-    std::optional<std::vector<double>> x0;       // a starting point, if the method can use one
+    Observer observer;                          // after every history row; keep it cheap
+    const std::atomic<bool>* cancel = nullptr;  // set to stop at the next iteration
+    std::optional<std::vector<double>> x0;      // a starting point, if the method can use one
     // Seconds on a monotonic clock, read for the time limit and the history's wall times.
     // Unset: std::chrono::steady_clock. Tests set it to a simulated clock so that time-limit
     // rules are checked exactly, whatever the machine's load.
@@ -83,7 +83,7 @@ struct Result {
 class Session;
 
 class Optimizer {
-public:
+  public:
     virtual ~Optimizer() = default;
     virtual std::string name() const = 0;
     // Budget used when RunOptions::budget.max_evals is unset.
@@ -100,13 +100,14 @@ public:
 // The evaluation context an algorithm runs in: applies the budget, keeps the best point and
 // the history, and tells the algorithm when to stop. Algorithms only propose points.
 class Session {
-public:
+  public:
     Session(const Problem& problem, const RunOptions& options, std::uint64_t max_evals);
 
     const Problem& problem() const { return problem_; }
     std::size_t dimension() const { return problem_.dimension(); }
     std::uint64_t seed() const { return options_.seed; }
-    // Where a method that takes a starting point starts (RunOptions::x0, or a previous stage's best).
+    // Where a method that takes a starting point starts (RunOptions::x0, or a previous stage's
+    // best).
     const std::optional<std::vector<double>>& x0() const { return x0_; }
     void set_start_point(std::vector<double> x) { x0_ = std::move(x); }
 
@@ -130,7 +131,7 @@ public:
 
     Result finish(std::string algorithm);
 
-private:
+  private:
     const Problem& problem_;
     const RunOptions& options_;
     std::uint64_t max_evals_;
@@ -147,7 +148,7 @@ private:
 
 // Thrown for an unknown algorithm name or a bad setting; apps map it to exit code 2.
 class AlgorithmError : public std::invalid_argument {
-public:
+  public:
     using std::invalid_argument::invalid_argument;
 };
 

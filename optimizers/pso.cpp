@@ -22,7 +22,8 @@ PsoOptions PsoOptions::preset_named(const std::string& preset) {
         o.w_end = 0.4;
         o.c1 = o.c2 = 2.0;
     } else {
-        throw AlgorithmError("unknown PSO preset '" + preset + "' (expected paper, clerc or linear)");
+        throw AlgorithmError("unknown PSO preset '" + preset +
+                             "' (expected paper, clerc or linear)");
     }
     return o;
 }
@@ -39,8 +40,8 @@ void Pso::run(Session& session) const {
 
     // Iterations: the explicit setting, else as many whole swarms as the budget allows.
     const std::uint64_t budget = session.remaining();
-    const std::size_t iterations =
-        options_.iterations.value_or(static_cast<std::size_t>(budget / n + (budget % n != 0)));  // no overflow
+    const std::size_t iterations = options_.iterations.value_or(
+        static_cast<std::size_t>(budget / n + (budget % n != 0)));  // no overflow
     if (iterations == 0) return;
 
     Rng rng(session.seed());
@@ -51,7 +52,8 @@ void Pso::run(Session& session) const {
     for (Eigen::Index i = 0; i < rows; ++i)
         for (Eigen::Index j = 0; j < cols; ++j) v(i, j) = rng.uniform(-vmax[j], vmax[j]);
     if (session.x0())  // a seed point (e.g. from a previous stage) replaces particle 0
-        for (Eigen::Index j = 0; j < cols; ++j) x(0, j) = std::clamp((*session.x0())[j], lb[j], ub[j]);
+        for (Eigen::Index j = 0; j < cols; ++j)
+            x(0, j) = std::clamp((*session.x0())[j], lb[j], ub[j]);
 
     Vector f(rows);
     auto evaluate_swarm = [&] {
@@ -73,7 +75,9 @@ void Pso::run(Session& session) const {
     for (std::size_t it = 1; it < iterations; ++it) {
         if (session.should_stop()) return;
         // Inertia for this update: constant, or linear from w_start to w_end over the updates.
-        const double frac = iterations > 2 ? static_cast<double>(it - 1) / static_cast<double>(iterations - 2) : 0.0;
+        const double frac = iterations > 2
+                                ? static_cast<double>(it - 1) / static_cast<double>(iterations - 2)
+                                : 0.0;
         const double w = options_.w_start + (options_.w_end - options_.w_start) * frac;
         for (Eigen::Index i = 0; i < rows; ++i) {
             for (Eigen::Index j = 0; j < cols; ++j) {

@@ -23,7 +23,7 @@ struct PsoOptions {
 };
 
 class Pso final : public Optimizer {
-public:
+  public:
     explicit Pso(PsoOptions options) : options_(std::move(options)) {}
     std::string name() const override { return "pso:" + options_.preset; }
     std::uint64_t default_max_evals(std::size_t) const override {
@@ -32,7 +32,7 @@ public:
     void run(Session& session) const override;
     const PsoOptions& options() const { return options_; }
 
-private:
+  private:
     PsoOptions options_;
 };
 

@@ -14,7 +14,8 @@ std::unique_ptr<Optimizer> make_single(const std::string& name, const AlgorithmS
         if (settings.swarm) o.swarm = *settings.swarm;
         if (settings.iterations) o.iterations = *settings.iterations;
         if (o.swarm == 0) throw AlgorithmError("--swarm must be at least 1");
-        if (o.iterations && *o.iterations == 0) throw AlgorithmError("--iterations must be at least 1");
+        if (o.iterations && *o.iterations == 0)
+            throw AlgorithmError("--iterations must be at least 1");
         return std::make_unique<Pso>(o);
     }
     if (name.rfind("nlopt:", 0) == 0) {
@@ -24,16 +25,19 @@ std::unique_ptr<Optimizer> make_single(const std::string& name, const AlgorithmS
             o.local_algorithm = spec.substr(plus + 1);
             spec = spec.substr(0, plus);
             if (spec.find("MLSL") == std::string::npos)
-                throw AlgorithmError(fmt::format("'{}': only GN_MLSL and GN_MLSL_LDS take a local method after '+'", name));
+                throw AlgorithmError(fmt::format(
+                    "'{}': only GN_MLSL and GN_MLSL_LDS take a local method after '+'", name));
         }
         o.algorithm = spec;
         return std::make_unique<NloptOptimizer>(o);
     }
-    throw AlgorithmError(fmt::format("unknown algorithm '{}' (tuner --list-algos lists them)", name));
+    throw AlgorithmError(
+        fmt::format("unknown algorithm '{}' (tuner --list-algos lists them)", name));
 }
 }  // namespace
 
-std::unique_ptr<Optimizer> make_optimizer(const std::string& name, const AlgorithmSettings& settings) {
+std::unique_ptr<Optimizer> make_optimizer(const std::string& name,
+                                          const AlgorithmSettings& settings) {
     if (const auto gt = name.find('>'); gt != std::string::npos) {
         const std::string a = name.substr(0, gt), b = name.substr(gt + 1);
         if (a.empty() || b.empty() || b.find('>') != std::string::npos)
@@ -46,15 +50,20 @@ std::unique_ptr<Optimizer> make_optimizer(const std::string& name, const Algorit
 std::vector<AlgorithmInfo> list_algorithms() {
     std::vector<AlgorithmInfo> out = {
         {"pso", "same as pso:paper"},
-        {"pso:paper", "PSO as the paper's Table 1: 30 particles, 100 iterations, C1 = C2 = 2, w = 1.4 (velocity clamp 0.2 of the box)"},
+        {"pso:paper",
+         "PSO as the paper's Table 1: 30 particles, 100 iterations, C1 = C2 = 2, w = 1.4 (velocity "
+         "clamp 0.2 of the box)"},
         {"pso:clerc", "PSO with Clerc's constriction-equivalent w = 0.7298, C1 = C2 = 1.49618"},
         {"pso:linear", "PSO with w falling linearly from 0.9 to 0.4, C1 = C2 = 2"},
     };
     for (auto& a : nlopt_algorithms()) {
-        if (a.name.find("MLSL") != std::string::npos) a.summary += " (local method LN_BOBYQA; choose one with +LN_NAME)";
+        if (a.name.find("MLSL") != std::string::npos)
+            a.summary += " (local method LN_BOBYQA; choose one with +LN_NAME)";
         out.push_back(a);
     }
-    out.push_back({"A>B", "two stages: A spends 80% of the evaluations, B polishes A's best point (e.g. pso:clerc>nlopt:LN_BOBYQA)"});
+    out.push_back({"A>B",
+                   "two stages: A spends 80% of the evaluations, B polishes A's best point (e.g. "
+                   "pso:clerc>nlopt:LN_BOBYQA)"});
     return out;
 }
 

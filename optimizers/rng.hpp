@@ -6,7 +6,7 @@
 namespace opt {
 
 class Rng {
-public:
+  public:
     explicit Rng(std::uint64_t seed) : engine_(seed) {}
     // U[0, 1) with 53 random bits; written out so results do not depend on the standard
     // library's distribution code.
@@ -14,7 +14,7 @@ public:
     double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
     std::uint64_t next() { return engine_(); }
 
-private:
+  private:
     std::mt19937_64 engine_;
 };
 

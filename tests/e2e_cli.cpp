@@ -1,11 +1,11 @@
 // End-to-end tests of build/bin/simulate and build/bin/tuner against SPEC §7: exit codes, one
 // stderr line naming the flag/file/field on errors, and the JSON/CSV outputs on success.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fmt/format.h>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -20,7 +20,8 @@ using Json = nlohmann::json;
 namespace {
 
 constexpr double kPi4 = 0.7853981633974483;
-const std::vector<std::string> kPaperStsmc = {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992"};
+const std::vector<std::string> kPaperStsmc = {"--controller", "stsmc", "--gains",
+                                              "6.8089,4.9999,3.7992"};
 
 // A temp folder removed at the end of the test.
 struct Tmp {
@@ -42,15 +43,18 @@ std::vector<std::string> cat(std::vector<std::string> a, const std::vector<std::
 }
 
 std::string describe(const e2e::Run& r) {
-    return fmt::format("exit {}\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code, r.out, r.err);
+    return fmt::format("exit {}\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code, r.out,
+                       r.err);
 }
 
-// SPEC §7: bad usage or bad input → exit 2, one line on stderr naming the flag/file/field, no stdout.
+// SPEC §7: bad usage or bad input → exit 2, one line on stderr naming the flag/file/field, no
+// stdout.
 void expect_usage_error(const e2e::Run& r, std::initializer_list<std::string> fragments) {
     EXPECT_EQ(r.exit_code, 2) << describe(r);
     EXPECT_EQ(r.out, "") << describe(r);
     EXPECT_EQ(e2e::count_lines(r.err), 1u) << describe(r);
-    for (const auto& f : fragments) EXPECT_NE(r.err.find(f), std::string::npos) << "missing '" << f << "'\n" << describe(r);
+    for (const auto& f : fragments)
+        EXPECT_NE(r.err.find(f), std::string::npos) << "missing '" << f << "'\n" << describe(r);
     EXPECT_EQ(r.err.find("terminate"), std::string::npos) << describe(r);
 }
 
@@ -94,7 +98,8 @@ Csv read_csv(const std::string& text) {
         for (const auto& c : cells) {
             char* end = nullptr;
             row.push_back(std::strtod(c.c_str(), &end));
-            EXPECT_TRUE(end && *end == '\0' && !c.empty()) << "not a number: '" << c << "' in " << line;
+            EXPECT_TRUE(end && *end == '\0' && !c.empty())
+                << "not a number: '" << c << "' in " << line;
         }
         csv.rows.push_back(std::move(row));
         csv.raw.push_back(cells);
@@ -111,17 +116,21 @@ std::size_t column(const Csv& csv, const std::string& name) {
 
 std::string gains_arg(const Json& gains) {
     std::string s;
-    for (std::size_t i = 0; i < gains.size(); ++i) s += fmt::format("{}{:.17g}", i ? "," : "", gains[i].get<double>());
+    for (std::size_t i = 0; i < gains.size(); ++i)
+        s += fmt::format("{}{:.17g}", i ? "," : "", gains[i].get<double>());
     return s;
 }
 
-const std::vector<std::string> kMetricNames = {"itae",          "iae",        "ise",           "itse",
-                                               "rmse",          "steady_state_error_deg",    "settling_time",
-                                               "overshoot_pct", "chattering", "control_energy", "peak_u"};
+const std::vector<std::string> kMetricNames = {
+    "itae",           "iae",           "ise",
+    "itse",           "rmse",          "steady_state_error_deg",
+    "settling_time",  "overshoot_pct", "chattering",
+    "control_energy", "peak_u"};
 
 // The same PSO run, used by several tests (~0.1 s).
 std::vector<std::string> tuner_pso300(const std::string& history) {
-    return {"--algo", "pso", "--controller", "stsmc", "--max-evals", "300", "--json", "--history", history};
+    return {"--algo", "pso",    "--controller", "stsmc", "--max-evals",
+            "300",    "--json", "--history",    history};
 }
 
 }  // namespace
@@ -180,7 +189,8 @@ TEST(CliSimulateErrors, NonNumericGain) {
     expect_usage_error(r, {"--gains", "abc"});
     for (const char* g : {"", ",", "1,,2", "1,2,3,", "1e999,1,1", "0x10,1,1", "1;2;3"}) {
         SCOPED_TRACE(std::string("--gains '") + g + "'");
-        expect_usage_error(e2e::run("simulate", {"--controller", "stsmc", "--gains", g}), {"--gains"});
+        expect_usage_error(e2e::run("simulate", {"--controller", "stsmc", "--gains", g}),
+                           {"--gains"});
     }
 }
 
@@ -199,7 +209,8 @@ TEST(CliSimulateErrors, ScenarioIsADirectory) {
 
 TEST(CliSimulateErrors, MalformedScenarioJson) {
     const Tmp t;
-    const std::string path = t.write("bad.json", "{\n  \"name\": \"x\",\n  \"horizon\": ,\n  \"dt\": 0.001\n}\n");
+    const std::string path =
+        t.write("bad.json", "{\n  \"name\": \"x\",\n  \"horizon\": ,\n  \"dt\": 0.001\n}\n");
     const auto r = e2e::run("simulate", cat(kPaperStsmc, {"--scenario", path}));
     expect_usage_error(r, {"--scenario", path, "line 3, column 14", "invalid JSON"});
 }
@@ -213,20 +224,26 @@ TEST(CliSimulateErrors, EmptyScenarioFile) {
 
 TEST(CliSimulateErrors, OutOfRangeDt) {
     const Tmp t;
-    const std::string neg = t.write("neg.json",
-        R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":-0.001})");
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", neg})), {"--scenario", neg, "dt", "> 0"});
-    const std::string big = t.write("big.json",
-        R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":10})");
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", big})), {"--scenario", big, "dt", "horizon"});
-    const std::string tiny = t.write("tiny.json",
-        R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":500,"dt":1e-7})");
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", tiny})), {"--scenario", tiny, "dt"});
+    const std::string neg =
+        t.write("neg.json",
+                R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":-0.001})");
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", neg})),
+                       {"--scenario", neg, "dt", "> 0"});
+    const std::string big = t.write(
+        "big.json", R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":10})");
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", big})),
+                       {"--scenario", big, "dt", "horizon"});
+    const std::string tiny =
+        t.write("tiny.json",
+                R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":500,"dt":1e-7})");
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", tiny})),
+                       {"--scenario", tiny, "dt"});
 }
 
 TEST(CliSimulateErrors, FieldErrorNamesFileAndFieldPath) {
     const Tmp t;
-    const std::string path = t.write("s.json", R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":0.001,
+    const std::string path = t.write(
+        "s.json", R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":0.001,
         "disturbance":[{"kind":"step","start":1,"value":0.1},{"kind":"sine","amplitude":0.1,"frequency":0}]})");
     const auto r = e2e::run("simulate", cat(kPaperStsmc, {"--scenario", path}));
     expect_usage_error(r, {"--scenario", path, "disturbance[1].frequency"});
@@ -234,9 +251,11 @@ TEST(CliSimulateErrors, FieldErrorNamesFileAndFieldPath) {
 
 TEST(CliSimulateErrors, UnknownScenarioKey) {
     const Tmp t;
-    const std::string path = t.write("s.json",
+    const std::string path = t.write(
+        "s.json",
         R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":0.001,"u_mx":6})");
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", path})), {"--scenario", path, "u_mx"});
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", path})),
+                       {"--scenario", path, "u_mx"});
 }
 
 TEST(CliSimulateErrors, NumberOverflowInScenarioIsBadInput) {
@@ -245,21 +264,26 @@ TEST(CliSimulateErrors, NumberOverflowInScenarioIsBadInput) {
     // "simulate: failure: [json.exception.out_of_range.406] number overflow parsing '1e400'",
     // without the file name. SPEC §7 wants exit 2 and a message naming the file.
     const Tmp t;
-    const std::string path = t.write("inf.json",
-        R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":1e400})");
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", path})), {"--scenario", path});
+    const std::string path =
+        t.write("inf.json",
+                R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":1e400})");
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--scenario", path})),
+                       {"--scenario", path});
 }
 
 TEST(CliSimulateErrors, UnwritableTrajectoryCreatesNothing) {
     const Tmp t;
     const std::string path = t.path("missing-folder/traj.csv");
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--trajectory", path})), {"--trajectory", path});
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--trajectory", path})),
+                       {"--trajectory", path});
     EXPECT_FALSE(e2e::exists(path));
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--trajectory", t.dir})), {"--trajectory", "directory"});
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--trajectory", t.dir})),
+                       {"--trajectory", "directory"});
 }
 
 TEST(CliSimulateErrors, BadLogLevel) {
-    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--log-level", "loud"})), {"--log-level", "loud"});
+    expect_usage_error(e2e::run("simulate", cat(kPaperStsmc, {"--log-level", "loud"})),
+                       {"--log-level", "loud"});
 }
 
 // =============================================================================================
@@ -273,22 +297,27 @@ TEST(CliSimulate, JsonOutputOnPaperNominal) {
     ASSERT_TRUE(j.is_object()) << r.out;
     std::set<std::string> keys;
     for (auto it = j.begin(); it != j.end(); ++it) keys.insert(it.key());
-    EXPECT_EQ(keys, (std::set<std::string>{"controller", "gains", "scenario", "cost", "diverged", "metrics"}));
+    EXPECT_EQ(keys, (std::set<std::string>{"controller", "gains", "scenario", "cost", "diverged",
+                                           "metrics"}));
     EXPECT_EQ(j["controller"], "stsmc");
     EXPECT_EQ(j["gains"], (Json{6.8089, 4.9999, 3.7992}));
     EXPECT_EQ(j["scenario"], "paper-nominal");
     EXPECT_EQ(j["diverged"], false);
     ASSERT_TRUE(j["metrics"].is_object());
     std::set<std::string> metric_keys;
-    for (auto it = j["metrics"].begin(); it != j["metrics"].end(); ++it) metric_keys.insert(it.key());
+    for (auto it = j["metrics"].begin(); it != j["metrics"].end(); ++it)
+        metric_keys.insert(it.key());
     EXPECT_EQ(metric_keys, std::set<std::string>(kMetricNames.begin(), kMetricNames.end()));
-    for (const auto& name : kMetricNames) EXPECT_TRUE(j["metrics"][name].is_number()) << name << " in " << r.out;
+    for (const auto& name : kMetricNames)
+        EXPECT_TRUE(j["metrics"][name].is_number()) << name << " in " << r.out;
     ASSERT_TRUE(j["cost"].is_number());
     // paper-nominal: one plant, cost {"itae": 1}.
     EXPECT_EQ(j["cost"].get<double>(), j["metrics"]["itae"].get<double>());
     EXPECT_GT(j["cost"].get<double>(), 0.0);
     // An explicit --scenario naming the default file gives the same answer.
-    const auto r2 = e2e::run("simulate", cat(kPaperStsmc, {"--json", "--scenario", e2e::source_path("data/scenarios/paper-nominal.json")}));
+    const auto r2 = e2e::run(
+        "simulate", cat(kPaperStsmc, {"--json", "--scenario",
+                                      e2e::source_path("data/scenarios/paper-nominal.json")}));
     ASSERT_EQ(r2.exit_code, 0) << describe(r2);
     EXPECT_EQ(parse_json(r2.out), j);
 }
@@ -308,7 +337,9 @@ TEST(CliSimulate, HelpExits0) {
 }
 
 TEST(CliSimulate, SineReferenceHasNullStepMetrics) {
-    const auto r = e2e::run("simulate", cat(kPaperStsmc, {"--json", "--scenario", e2e::source_path("data/scenarios/tracking.json")}));
+    const auto r =
+        e2e::run("simulate", cat(kPaperStsmc, {"--json", "--scenario",
+                                               e2e::source_path("data/scenarios/tracking.json")}));
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const Json j = parse_json(r.out);
     EXPECT_EQ(j["scenario"], "tracking");
@@ -318,7 +349,9 @@ TEST(CliSimulate, SineReferenceHasNullStepMetrics) {
 }
 
 TEST(CliSimulate, VariantsMakeCostDifferFromNominalMetrics) {
-    const auto r = e2e::run("simulate", cat(kPaperStsmc, {"--json", "--scenario", e2e::source_path("data/scenarios/hardware-robust.json")}));
+    const auto r = e2e::run(
+        "simulate", cat(kPaperStsmc, {"--json", "--scenario",
+                                      e2e::source_path("data/scenarios/hardware-robust.json")}));
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const Json j = parse_json(r.out);
     EXPECT_EQ(j["scenario"], "hardware-robust");
@@ -331,7 +364,8 @@ TEST(CliSimulate, VariantsMakeCostDifferFromNominalMetrics) {
 
 TEST(CliSimulate, IdentityVariantsMeanEqualsNominal) {
     const Tmp t;
-    const std::string path = t.write("v.json", R"({"name":"v","reference":{"kind":"step","value":0.7853981633974483},
+    const std::string path =
+        t.write("v.json", R"({"name":"v","reference":{"kind":"step","value":0.7853981633974483},
         "horizon":5,"dt":0.001,"plant_variants":[{"J":1},{"km":1}],"aggregate":"mean"})");
     const auto r = e2e::run("simulate", cat(kPaperStsmc, {"--json", "--scenario", path}));
     ASSERT_EQ(r.exit_code, 0) << describe(r);
@@ -359,7 +393,8 @@ TEST(CliSimulate, DivergingGainsGiveNullCost) {
 TEST(CliSimulate, OnlyAVariantDivergesCostNullMetricsKept) {
     // A variant with J × 0.001 makes the nominal-model controller 1000× too strong: RK4 blows up.
     const Tmp t;
-    const std::string path = t.write("v.json", R"({"name":"v","reference":{"kind":"step","value":0.7853981633974483},
+    const std::string path =
+        t.write("v.json", R"({"name":"v","reference":{"kind":"step","value":0.7853981633974483},
         "horizon":5,"dt":0.001,"plant_variants":[{"J":1},{"J":0.001}]})");
     const auto r = e2e::run("simulate", cat(kPaperStsmc, {"--json", "--scenario", path}));
     ASSERT_EQ(r.exit_code, 0) << describe(r);
@@ -380,18 +415,22 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
     const Json j = parse_json(r.out);
     const Csv csv = read_csv(e2e::read_file(path));
 
-    const std::vector<std::string> prefix = {"t", "theta", "omega", "theta_ref", "error", "u", "s", "z", "phihat"};
+    const std::vector<std::string> prefix = {"t", "theta", "omega", "theta_ref", "error",
+                                             "u", "s",     "z",     "phihat"};
     ASSERT_GE(csv.header.size(), prefix.size());
-    EXPECT_EQ(std::vector<std::string>(csv.header.begin(), csv.header.begin() + prefix.size()), prefix);
+    EXPECT_EQ(std::vector<std::string>(csv.header.begin(), csv.header.begin() + prefix.size()),
+              prefix);
     ASSERT_EQ(csv.rows.size(), 5001u);  // N + 1 samples, N = 5 / 0.001
     for (const auto& row : csv.rows) ASSERT_EQ(row.size(), csv.header.size());
 
     const std::size_t T = column(csv, "t"), TH = column(csv, "theta"), OM = column(csv, "omega"),
-                      REF = column(csv, "theta_ref"), E = column(csv, "error"), U = column(csv, "u"),
-                      S = column(csv, "s"), Z = column(csv, "z"), PH = column(csv, "phihat");
+                      REF = column(csv, "theta_ref"), E = column(csv, "error"),
+                      U = column(csv, "u"), S = column(csv, "s"), Z = column(csv, "z"),
+                      PH = column(csv, "phihat");
     const double h = 0.001;
     // t_k = k·h computed as a product, not accumulated (SPEC §3).
-    for (std::size_t k = 0; k < csv.rows.size(); ++k) ASSERT_EQ(csv.rows[k][T], static_cast<double>(k) * h) << "k=" << k;
+    for (std::size_t k = 0; k < csv.rows.size(); ++k)
+        ASSERT_EQ(csv.rows[k][T], static_cast<double>(k) * h) << "k=" << k;
     EXPECT_EQ(csv.rows.back()[T], 5.0);
 
     // Row 0 by hand: θ = θ̇ = 0, θd = π/4, e = π/4, ė = 0, s = c·e, a = 0, z = 0.
@@ -411,7 +450,9 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
 
     // Row 1 by hand: one classical RK4 step with u held at u0 and no disturbance, then the law.
     const double mdg = m * d * g;
-    auto acc = [&](double th, double om) { return (km * u0 + 0.0 - C * om - mdg * std::sin(th)) / J; };
+    auto acc = [&](double th, double om) {
+        return (km * u0 + 0.0 - C * om - mdg * std::sin(th)) / J;
+    };
     const double a1t = 0.0, a1o = acc(0.0, 0.0);
     const double a2t = 0.0 + (h / 2) * a1o, a2o = acc(0.0 + (h / 2) * a1t, 0.0 + (h / 2) * a1o);
     const double a3t = 0.0 + (h / 2) * a2o, a3o = acc(0.0 + (h / 2) * a2t, 0.0 + (h / 2) * a2o);
@@ -425,7 +466,8 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
     const double e1 = kPi4 - r1[TH], edot1 = 0.0 - r1[OM];
     const double s1 = edot1 + c * e1;
     const double a_eq = 0.0 + (C / J) * r1[OM] + (mdg / J) * std::sin(r1[TH]) + c * edot1;
-    const double u1 = (J / km) * (a_eq + k1 * std::sqrt(std::abs(s1)) * (s1 > 0 ? 1.0 : -1.0) + k2 * h);
+    const double u1 =
+        (J / km) * (a_eq + k1 * std::sqrt(std::abs(s1)) * (s1 > 0 ? 1.0 : -1.0) + k2 * h);
     EXPECT_NEAR(r1[E], e1, 1e-15);
     EXPECT_NEAR(r1[S], s1, 1e-12 * std::abs(s1));
     EXPECT_NEAR(r1[U], u1, 1e-12 * std::abs(u1));
@@ -449,14 +491,16 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
 TEST(CliSimulate, TrajectoryWithoutJsonAndOverwrite) {
     const Tmp t;
     const std::string path = t.write("traj.csv", "old content\n");
-    const auto r = e2e::run("simulate", {"--controller", "smc", "--gains", "9.9379,37.1658", "--trajectory", path});
+    const auto r = e2e::run(
+        "simulate", {"--controller", "smc", "--gains", "9.9379,37.1658", "--trajectory", path});
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const std::string text = e2e::read_file(path);
     EXPECT_EQ(text.rfind("t,theta,omega,theta_ref,error,u,s,z,phihat", 0), 0u);
     EXPECT_EQ(e2e::count_lines(text), 5002u);
     // No temporary file left beside it.
     std::size_t files = 0;
-    for (const auto& entry : std::filesystem::directory_iterator(t.dir)) files += entry.is_regular_file();
+    for (const auto& entry : std::filesystem::directory_iterator(t.dir))
+        files += entry.is_regular_file();
     EXPECT_EQ(files, 1u);
 }
 
@@ -464,17 +508,22 @@ TEST(CliSimulate, TrajectoryWithoutJsonAndOverwrite) {
 // tuner: errors
 
 TEST(CliTunerErrors, UnknownAlgo) {
-    expect_usage_error(e2e::run("tuner", {"--algo", "foo", "--controller", "stsmc"}), {"--algo", "foo"});
+    expect_usage_error(e2e::run("tuner", {"--algo", "foo", "--controller", "stsmc"}),
+                       {"--algo", "foo"});
 }
 
 TEST(CliTunerErrors, GradientNloptAlgoRejected) {
-    expect_usage_error(e2e::run("tuner", {"--algo", "nlopt:LD_MMA", "--controller", "stsmc"}), {"--algo", "LD_MMA"});
+    expect_usage_error(e2e::run("tuner", {"--algo", "nlopt:LD_MMA", "--controller", "stsmc"}),
+                       {"--algo", "LD_MMA"});
 }
 
 TEST(CliTunerErrors, MalformedAlgoNames) {
-    for (const char* a : {"pso:nope", ">", "pso>", "pso>pso>pso", "nlopt:", "nlopt:GN_MLSL+LD_MMA", "nlopt:LN_BOBYQA+LN_COBYLA"}) {
+    for (const char* a : {"pso:nope", ">", "pso>", "pso>pso>pso", "nlopt:", "nlopt:GN_MLSL+LD_MMA",
+                          "nlopt:LN_BOBYQA+LN_COBYLA"}) {
         SCOPED_TRACE(a);
-        expect_usage_error(e2e::run("tuner", {"--algo", a, "--controller", "stsmc", "--max-evals", "30"}), {"--algo"});
+        expect_usage_error(
+            e2e::run("tuner", {"--algo", a, "--controller", "stsmc", "--max-evals", "30"}),
+            {"--algo"});
     }
 }
 
@@ -487,12 +536,15 @@ TEST(CliTunerErrors, UnknownController) {
 }
 
 TEST(CliTunerErrors, UnknownFlag) {
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-eval", "30"}), {"--max-eval"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-eval", "30"}),
+                       {"--max-eval"});
 }
 
 TEST(CliTunerErrors, MaxEvalsZero) {
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "0"}), {"--max-evals"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "abc"}), {"--max-evals"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "0"}),
+                       {"--max-evals"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "abc"}),
+                       {"--max-evals"});
 }
 
 TEST(CliTunerErrors, MaxEvalsNegative) {
@@ -500,52 +552,72 @@ TEST(CliTunerErrors, MaxEvalsNegative) {
     // 2^64 − 5 without complaint; then optimizers/pso.cpp:43 computes (budget + n − 1) / n, which
     // overflows to 0 iterations: exit 0, "evaluations": 0, "best_cost": null, "stop_reason":
     // "converged". It should be exit 2 naming --max-evals.
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "-5"}), {"--max-evals"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "-5"}),
+                       {"--max-evals"});
 }
 
 TEST(CliTunerErrors, TimeLimitNotPositive) {
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "-1"}), {"--time-limit"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "0"}), {"--time-limit"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "nan"}), {"--time-limit"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "inf"}), {"--time-limit"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "-1"}),
+                       {"--time-limit"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "0"}),
+                       {"--time-limit"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "nan"}),
+                       {"--time-limit"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--time-limit", "inf"}),
+                       {"--time-limit"});
 }
 
 TEST(CliTunerErrors, OtherNumericFlags) {
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--target", "nan"}), {"--target"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--target", "nan"}),
+                       {"--target"});
     expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--swarm", "0"}), {"--swarm"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--iterations", "0"}), {"--iterations"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--threads", "-1"}), {"--threads"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--iterations", "0"}),
+                       {"--iterations"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--threads", "-1"}),
+                       {"--threads"});
     expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--seed", "x"}), {"--seed"});
 }
 
 TEST(CliTunerErrors, BadBounds) {
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--bounds", "c=5:1"}), {"--bounds", "c"});
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--bounds", "zz=1:2"}), {"--bounds", "zz"});
-    for (const char* b : {"c=1", "c:1=2", "c=a:2", "c=1:2,", "c=nan:1", "k1=1:inf", "c=1:2:3", "k=1:2"}) {
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--bounds", "c=5:1"}),
+                       {"--bounds", "c"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--bounds", "zz=1:2"}),
+                       {"--bounds", "zz"});
+    for (const char* b :
+         {"c=1", "c:1=2", "c=a:2", "c=1:2,", "c=nan:1", "k1=1:inf", "c=1:2:3", "k=1:2"}) {
         SCOPED_TRACE(b);
-        expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "30", "--bounds", b}), {"--bounds"});
+        expect_usage_error(
+            e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "30", "--bounds", b}),
+            {"--bounds"});
     }
 }
 
 TEST(CliTunerErrors, UnwritableHistoryCreatesNothing) {
     const std::string path = "/nonexistent/dir/h.csv";
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "30", "--history", path}), {"--history", path});
+    expect_usage_error(
+        e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "30", "--history", path}),
+        {"--history", path});
     EXPECT_FALSE(e2e::exists(path));
     EXPECT_FALSE(e2e::exists("/nonexistent"));
 }
 
 TEST(CliTunerErrors, HistoryIsADirectory) {
     const Tmp t;
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "30", "--history", t.dir}),
-                       {"--history", t.dir});
+    expect_usage_error(
+        e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "30", "--history", t.dir}),
+        {"--history", t.dir});
 }
 
 TEST(CliTunerErrors, EarlyErrorWritesNoHistory) {
     const Tmp t;
     const std::string path = t.path("h.csv");
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--algo", "foo", "--history", path}), {"--algo"});
+    expect_usage_error(
+        e2e::run("tuner", {"--controller", "stsmc", "--algo", "foo", "--history", path}),
+        {"--algo"});
     EXPECT_FALSE(e2e::exists(path));
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--bounds", "c=5:1", "--history", path}), {"--bounds"});
+    expect_usage_error(
+        e2e::run("tuner", {"--controller", "stsmc", "--bounds", "c=5:1", "--history", path}),
+        {"--bounds"});
     EXPECT_FALSE(e2e::exists(path));
     EXPECT_TRUE(std::filesystem::is_empty(t.dir));
 }
@@ -553,9 +625,13 @@ TEST(CliTunerErrors, EarlyErrorWritesNoHistory) {
 TEST(CliTunerErrors, BadScenario) {
     const Tmp t;
     const std::string missing = t.path("nope.json");
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--scenario", missing}), {"--scenario", missing});
-    const std::string bad = t.write("bad.json", R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":0.001,"aggregate":"median"})");
-    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--scenario", bad}), {"--scenario", bad, "aggregate"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--scenario", missing}),
+                       {"--scenario", missing});
+    const std::string bad = t.write(
+        "bad.json",
+        R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":5,"dt":0.001,"aggregate":"median"})");
+    expect_usage_error(e2e::run("tuner", {"--controller", "stsmc", "--scenario", bad}),
+                       {"--scenario", bad, "aggregate"});
 }
 
 // =============================================================================================
@@ -587,8 +663,8 @@ TEST(CliTuner, PsoJsonHistoryAndResimulation) {
     EXPECT_EQ(r.err, "");
     const Json j = parse_json(r.out);
     ASSERT_TRUE(j.is_object()) << r.out;
-    for (const char* key : {"algo", "controller", "scenario", "seed", "best_gains", "best_cost", "evaluations",
-                            "wall_time_s", "stop_reason", "history"})
+    for (const char* key : {"algo", "controller", "scenario", "seed", "best_gains", "best_cost",
+                            "evaluations", "wall_time_s", "stop_reason", "history"})
         EXPECT_TRUE(j.contains(key)) << key << " missing in " << r.out;
     EXPECT_EQ(j["algo"], "pso:paper");  // --algo pso means pso:paper
     EXPECT_EQ(j["controller"], "stsmc");
@@ -609,10 +685,12 @@ TEST(CliTuner, PsoJsonHistoryAndResimulation) {
     }
     const double best_cost = j["best_cost"].get<double>();
 
-    // History CSV: SPEC §6 columns, one row per iteration (300 / 30 = 10), best_cost never increases.
+    // History CSV: SPEC §6 columns, one row per iteration (300 / 30 = 10), best_cost never
+    // increases.
     ASSERT_TRUE(e2e::exists(history));
     const Csv csv = read_csv(e2e::read_file(history));
-    EXPECT_EQ(csv.header, (std::vector<std::string>{"iteration", "evaluations", "wall_time_s", "best_cost", "c", "k1", "k2"}));
+    EXPECT_EQ(csv.header, (std::vector<std::string>{"iteration", "evaluations", "wall_time_s",
+                                                    "best_cost", "c", "k1", "k2"}));
     ASSERT_EQ(csv.rows.size(), 10u);
     for (std::size_t i = 0; i < csv.rows.size(); ++i) {
         SCOPED_TRACE("row " + std::to_string(i));
@@ -625,10 +703,12 @@ TEST(CliTuner, PsoJsonHistoryAndResimulation) {
         }
     }
     EXPECT_EQ(csv.rows.back()[3], best_cost);
-    for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(csv.rows.back()[4 + i], j["best_gains"][i].get<double>());
+    for (std::size_t i = 0; i < 3; ++i)
+        EXPECT_EQ(csv.rows.back()[4 + i], j["best_gains"][i].get<double>());
 
     // Re-simulating the best gains reproduces the best cost.
-    const auto s = e2e::run("simulate", {"--controller", "stsmc", "--gains", gains_arg(j["best_gains"]), "--json"});
+    const auto s = e2e::run(
+        "simulate", {"--controller", "stsmc", "--gains", gains_arg(j["best_gains"]), "--json"});
     ASSERT_EQ(s.exit_code, 0) << describe(s);
     const Json sj = parse_json(s.out);
     ASSERT_TRUE(sj["cost"].is_number()) << s.out;
@@ -647,7 +727,8 @@ TEST(CliTuner, ThreadCountDoesNotChangeTheResult) {
     EXPECT_EQ(j1["best_cost"], j2["best_cost"]);
     EXPECT_EQ(j1["evaluations"], j2["evaluations"]);
     // The whole history, wall times aside, is bit-identical (SPEC §6).
-    const Csv c1 = read_csv(e2e::read_file(t.path("h1.csv"))), c2 = read_csv(e2e::read_file(t.path("h2.csv")));
+    const Csv c1 = read_csv(e2e::read_file(t.path("h1.csv"))),
+              c2 = read_csv(e2e::read_file(t.path("h2.csv")));
     ASSERT_EQ(c1.raw.size(), c2.raw.size());
     for (std::size_t i = 0; i < c1.raw.size(); ++i) {
         auto a = c1.raw[i], b = c2.raw[i];
@@ -669,7 +750,8 @@ TEST(CliTuner, SameSeedSameResultDifferentSeedDifferentStart) {
     EXPECT_EQ(ja["best_gains"], jb["best_gains"]);
     EXPECT_EQ(ja["best_cost"], jb["best_cost"]);
     // The first iteration's best (random initial swarm) depends on the seed.
-    const Csv ca = read_csv(e2e::read_file(t.path("a.csv"))), cc = read_csv(e2e::read_file(t.path("c.csv")));
+    const Csv ca = read_csv(e2e::read_file(t.path("a.csv"))),
+              cc = read_csv(e2e::read_file(t.path("c.csv")));
     ASSERT_FALSE(ca.rows.empty());
     ASSERT_FALSE(cc.rows.empty());
     EXPECT_NE(ca.raw[0], cc.raw[0]);
@@ -686,7 +768,8 @@ TEST(CliTuner, HistoryAsJson) {
     const Json h = parse_json(e2e::read_file(history));
     ASSERT_TRUE(h.is_object()) << e2e::read_file(history);
     ASSERT_TRUE(h.contains("columns"));
-    EXPECT_EQ(h["columns"], (Json{"iteration", "evaluations", "wall_time_s", "best_cost", "c", "k1", "k2"}));
+    EXPECT_EQ(h["columns"],
+              (Json{"iteration", "evaluations", "wall_time_s", "best_cost", "c", "k1", "k2"}));
     ASSERT_TRUE(h.contains("rows"));
     ASSERT_EQ(h["rows"].size(), 10u);
     for (std::size_t i = 1; i < h["rows"].size(); ++i)
@@ -704,7 +787,8 @@ TEST(CliTuner, NoHistoryFlagGivesNullHistory) {
 }
 
 TEST(CliTuner, BoundsAreRespected) {
-    const auto r = e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "60", "--json", "--bounds", "c=1:2,k2=3:4"});
+    const auto r = e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "60", "--json",
+                                      "--bounds", "c=1:2,k2=3:4"});
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const Json j = parse_json(r.out);
     ASSERT_EQ(j["best_gains"].size(), 3u);
@@ -715,7 +799,8 @@ TEST(CliTuner, BoundsAreRespected) {
 }
 
 TEST(CliTuner, NloptDirectRuns) {
-    const auto r = e2e::run("tuner", {"--algo", "nlopt:GN_DIRECT_L", "--controller", "stsmc", "--max-evals", "50", "--json"});
+    const auto r = e2e::run("tuner", {"--algo", "nlopt:GN_DIRECT_L", "--controller", "stsmc",
+                                      "--max-evals", "50", "--json"});
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const Json j = parse_json(r.out);
     EXPECT_EQ(j["algo"], "nlopt:GN_DIRECT_L");
@@ -733,8 +818,8 @@ TEST(CliTuner, HugeMaxEvalsWithTimeLimitStillEvaluates) {
     // BUG: optimizers/pso.cpp:43 computes iterations = (budget + n − 1) / n in uint64; for
     // --max-evals above 2^64 − 30 (e.g. "no cap, stop on --time-limit") it wraps to 0 iterations:
     // exit 0 with "evaluations": 0, "best_cost": null and "stop_reason": "converged".
-    const auto r = e2e::run("tuner", {"--controller", "stsmc", "--max-evals", "18446744073709551615",
-                                      "--time-limit", "0.3", "--json"});
+    const auto r = e2e::run("tuner", {"--controller", "stsmc", "--max-evals",
+                                      "18446744073709551615", "--time-limit", "0.3", "--json"});
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const Json j = parse_json(r.out);
     EXPECT_GT(j["evaluations"].get<std::uint64_t>(), 0u) << r.out;
@@ -746,13 +831,16 @@ TEST(CliTuner, HugeMaxEvalsWithTimeLimitStillEvaluates) {
 
 TEST(CliRobustness, OddArgumentsNeverCrash) {
     const Tmp t;
-    const std::string scen = t.write("s.json", R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":0.5,"dt":0.001})");
+    const std::string scen =
+        t.write("s.json",
+                R"({"name":"x","reference":{"kind":"step","value":0.5},"horizon":0.5,"dt":0.001})");
     const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
         {"simulate", {}},
         {"simulate", {"--controller"}},
         {"simulate", {"--controller", "stsmc", "--gains", " 1, 2 ,3", "--scenario", scen}},
         {"simulate", {"--controller", "stsmc", "--gains", "1e300,1e300,1e300", "--scenario", scen}},
-        {"simulate", {"--controller", "astsmc", "--gains", "1e300,1e300,1e300,1e300", "--scenario", scen}},
+        {"simulate",
+         {"--controller", "astsmc", "--gains", "1e300,1e300,1e300,1e300", "--scenario", scen}},
         {"simulate", {"--controller", "astsmc", "--gains", "0,0,0,0", "--scenario", scen}},
         {"simulate", {"--controller", "smc", "--gains", "-1e-300,5e-324", "--scenario", scen}},
         {"simulate", {"--controller", "stsmc", "--gains", "1,2,3", "--scenario", ""}},
@@ -760,16 +848,32 @@ TEST(CliRobustness, OddArgumentsNeverCrash) {
         {"simulate", {"--controller", "stsmc", "--gains", "1,2,3", "--scenario", scen, "extra"}},
         {"simulate", {"--controller", "", "--gains", "1,2,3"}},
         {"tuner", {}},
-        {"tuner", {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--bounds", ""}},
-        {"tuner", {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--target", "1e9"}},
-        {"tuner", {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--time-limit", "1e-9"}},
-        {"tuner", {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--seed", "18446744073709551615"}},
-        {"tuner", {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--swarm", "1"}},
-        {"tuner", {"--controller", "stsmc", "--max-evals", "7", "--scenario", scen, "--swarm", "5"}},
-        {"tuner", {"--controller", "astsmc", "--max-evals", "30", "--scenario", scen, "--algo", "nlopt:LN_BOBYQA"}},
-        {"tuner", {"--controller", "smc", "--max-evals", "30", "--scenario", scen, "--algo", "nlopt:GN_MLSL"}},
-        {"tuner", {"--controller", "smc", "--max-evals", "30", "--scenario", scen, "--algo", "pso:clerc>nlopt:LN_BOBYQA"}},
-        {"tuner", {"--controller", "smc", "--max-evals", "30", "--scenario", scen, "--bounds", "c=-5:-4,k=-5:-4", "--json"}},
+        {"tuner",
+         {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--bounds", ""}},
+        {"tuner",
+         {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--target", "1e9"}},
+        {"tuner",
+         {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--time-limit",
+          "1e-9"}},
+        {"tuner",
+         {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--seed",
+          "18446744073709551615"}},
+        {"tuner",
+         {"--controller", "stsmc", "--max-evals", "30", "--scenario", scen, "--swarm", "1"}},
+        {"tuner",
+         {"--controller", "stsmc", "--max-evals", "7", "--scenario", scen, "--swarm", "5"}},
+        {"tuner",
+         {"--controller", "astsmc", "--max-evals", "30", "--scenario", scen, "--algo",
+          "nlopt:LN_BOBYQA"}},
+        {"tuner",
+         {"--controller", "smc", "--max-evals", "30", "--scenario", scen, "--algo",
+          "nlopt:GN_MLSL"}},
+        {"tuner",
+         {"--controller", "smc", "--max-evals", "30", "--scenario", scen, "--algo",
+          "pso:clerc>nlopt:LN_BOBYQA"}},
+        {"tuner",
+         {"--controller", "smc", "--max-evals", "30", "--scenario", scen, "--bounds",
+          "c=-5:-4,k=-5:-4", "--json"}},
         {"tuner", {"--controller", "stsmc", "--max-evals", "30", "--max-evals", "40"}},
         {"tuner", {"--list-algos", "--controller", "nope"}},
     };
@@ -791,19 +895,24 @@ TEST(CliRobustness, OddArgumentsNeverCrash) {
 // finite weight): the cost is reported as null, not as a number, and not as a divergence.
 TEST(CliOverflow, CostThatOverflowsIsNullAndNamedNotADivergence) {
     const std::string dir = e2e::temp_dir();
-    auto s = nlohmann::json::parse(e2e::read_file(e2e::source_path("data/scenarios/paper-nominal.json")));
-    s["cost"] = {{"itae", 1}, {"chattering", 1e307}};  // total variation of u is tens of volts: × 1e307 = inf
+    auto s = nlohmann::json::parse(
+        e2e::read_file(e2e::source_path("data/scenarios/paper-nominal.json")));
+    s["cost"] = {{"itae", 1},
+                 {"chattering", 1e307}};  // total variation of u is tens of volts: × 1e307 = inf
     e2e::write_file(dir + "/s.json", s.dump());
-    const auto sim = e2e::run("simulate", {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992", "--scenario",
-                                           dir + "/s.json", "--json"});
+    const auto sim =
+        e2e::run("simulate", {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992",
+                              "--scenario", dir + "/s.json", "--json"});
     ASSERT_EQ(sim.exit_code, 0) << sim.err;
     const auto j = nlohmann::json::parse(sim.out);
     EXPECT_TRUE(j["cost"].is_null()) << sim.out;
     EXPECT_EQ(j["diverged"], false);
-    const auto human = e2e::run("simulate", {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992", "--scenario",
-                                             dir + "/s.json"});
+    const auto human =
+        e2e::run("simulate", {"--controller", "stsmc", "--gains", "6.8089,4.9999,3.7992",
+                              "--scenario", dir + "/s.json"});
     EXPECT_NE(human.out.find("without a divergence"), std::string::npos) << human.out;
-    const auto tune = e2e::run("tuner", {"--controller", "stsmc", "--scenario", dir + "/s.json", "--max-evals", "60", "--json"});
+    const auto tune = e2e::run("tuner", {"--controller", "stsmc", "--scenario", dir + "/s.json",
+                                         "--max-evals", "60", "--json"});
     ASSERT_EQ(tune.exit_code, 0) << tune.err;
     const auto t = nlohmann::json::parse(tune.out);
     EXPECT_TRUE(t["best_cost"].is_null()) << tune.out;  // not the 1e9 penalty the optimiser saw

@@ -1,10 +1,10 @@
 // End-to-end tests of `tuner serve` and its clients (`submit`, `status`, `fetch`): the API, the
 // same result as `tuner --json`, validation with the CLI's messages, the token, cancellation, SSE,
 // and a kill -9 mid-job followed by a restart and --resume. Loopback only, small budgets.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
-#include <fmt/format.h>
 #include <set>
 
 #include "serve/serve_harness.hpp"
@@ -24,10 +24,12 @@ std::int64_t submit(Client& c, const json& body) {
 
 // Waits until the job has at least `rows` history rows while running (≤ scaled timeout).
 bool wait_progress(Client& c, std::int64_t id, std::uint64_t iterations, double timeout_s = 30) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
     while (std::chrono::steady_clock::now() < deadline) {
         const auto j = c.get("/v1/jobs/" + std::to_string(id)).json();
-        if (j.is_object() && j["progress"]["iteration"].get<std::uint64_t>() >= iterations) return true;
+        if (j.is_object() && j["progress"]["iteration"].get<std::uint64_t>() >= iterations)
+            return true;
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return false;
@@ -41,7 +43,8 @@ std::string sqlite_query(const std::string& db_path, const std::string& sql) {
         db, sql.c_str(),
         [](void* p, int n, char** v, char**) {
             auto& s = *static_cast<std::string*>(p);
-            for (int i = 0; i < n; ++i) s += std::string(v[i] ? v[i] : "NULL") + (i + 1 < n ? "|" : "\n");
+            for (int i = 0; i < n; ++i)
+                s += std::string(v[i] ? v[i] : "NULL") + (i + 1 < n ? "|" : "\n");
             return 0;
         },
         &out, nullptr);
@@ -65,14 +68,23 @@ TEST(Serve, ResultAndHistoryEqualTunerJson) {
     const std::vector<Case> cases = {
         {{{"controller", "stsmc"}, {"algo", "pso"}, {"seed", 5}, {"max_evals", 150}},
          {"--controller", "stsmc", "--algo", "pso", "--seed", "5", "--max-evals", "150"}},
-        {{{"controller", "smc"}, {"algo", "nlopt:LN_BOBYQA"}, {"seed", 2}, {"max_evals", 80}, {"scenario", "tracking"}},
-         {"--controller", "smc", "--algo", "nlopt:LN_BOBYQA", "--seed", "2", "--max-evals", "80", "--scenario",
-          source("data/scenarios/tracking.json")}},
+        {{{"controller", "smc"},
+          {"algo", "nlopt:LN_BOBYQA"},
+          {"seed", 2},
+          {"max_evals", 80},
+          {"scenario", "tracking"}},
+         {"--controller", "smc", "--algo", "nlopt:LN_BOBYQA", "--seed", "2", "--max-evals", "80",
+          "--scenario", source("data/scenarios/tracking.json")}},
         // An inline scenario object (the file's text), a box override and swarm settings.
-        {{{"controller", "astsmc"}, {"algo", "pso:clerc"}, {"seed", 9}, {"max_evals", 120}, {"swarm", 12},
-          {"bounds", "c=1:10"}, {"scenario", json::parse(slurp(load_file))}},
-         {"--controller", "astsmc", "--algo", "pso:clerc", "--seed", "9", "--max-evals", "120", "--swarm", "12",
-          "--bounds", "c=1:10", "--scenario", load_file}},
+        {{{"controller", "astsmc"},
+          {"algo", "pso:clerc"},
+          {"seed", 9},
+          {"max_evals", 120},
+          {"swarm", 12},
+          {"bounds", "c=1:10"},
+          {"scenario", json::parse(slurp(load_file))}},
+         {"--controller", "astsmc", "--algo", "pso:clerc", "--seed", "9", "--max-evals", "120",
+          "--swarm", "12", "--bounds", "c=1:10", "--scenario", load_file}},
     };
     std::vector<std::int64_t> ids;
     for (const auto& k : cases) ids.push_back(submit(c, k.body));
@@ -96,32 +108,42 @@ TEST(Serve, ResultAndHistoryEqualTunerJson) {
         ASSERT_EQ(hist.status, 200);
         EXPECT_EQ(e2e::csv_without_columns(hist.body, {"wall_time_s"}),
                   e2e::csv_without_columns(slurp(out.path("h.csv")), {"wall_time_s"}));
-        const auto hj = c.get(fmt::format("/v1/jobs/{}/history", ids[i]), "application/json").json();
+        const auto hj =
+            c.get(fmt::format("/v1/jobs/{}/history", ids[i]), "application/json").json();
         ASSERT_TRUE(hj.is_object());
         EXPECT_EQ(hj["rows"].size(), std::count(hist.body.begin(), hist.body.end(), '\n') - 1);
     }
 
     // The client subcommands: submit --wait prints the same object; fetch writes the history.
     int rc = 0;
-    const std::string printed = run_tuner({"submit", "--server", server.url(), "--controller", "stsmc", "--seed", "5",
-                                           "--max-evals", "150", "--wait"}, &rc);
+    const std::string printed = run_tuner({"submit", "--server", server.url(), "--controller",
+                                           "stsmc", "--seed", "5", "--max-evals", "150", "--wait"},
+                                          &rc);
     ASSERT_EQ(rc, 0) << printed;
-    EXPECT_EQ(comparable(json::parse(printed)), comparable(c.get(fmt::format("/v1/jobs/{}", ids[0])).json()["result"]));
+    EXPECT_EQ(comparable(json::parse(printed)),
+              comparable(c.get(fmt::format("/v1/jobs/{}", ids[0])).json()["result"]));
     const std::string hist_json = tmp.path("fetched.json");
-    const json fetched = json::parse(run_tuner({"fetch", "--server", server.url(), std::to_string(ids[0]), "--history", hist_json}, &rc));
+    const json fetched = json::parse(run_tuner(
+        {"fetch", "--server", server.url(), std::to_string(ids[0]), "--history", hist_json}, &rc));
     ASSERT_EQ(rc, 0);
     EXPECT_EQ(fetched["history"], hist_json);
     EXPECT_EQ(json::parse(slurp(hist_json))["columns"][4], "c");
-    const json status = json::parse(run_tuner({"status", "--server", server.url(), std::to_string(ids[1])}, &rc));
+    const json status =
+        json::parse(run_tuner({"status", "--server", server.url(), std::to_string(ids[1])}, &rc));
     EXPECT_EQ(status["status"], "done");
-    const json listed = json::parse(run_tuner({"status", "--server", server.url(), "--status", "done"}, &rc));
+    const json listed =
+        json::parse(run_tuner({"status", "--server", server.url(), "--status", "done"}, &rc));
     EXPECT_EQ(listed["jobs"].size(), 4u);
 
     // A second server on the same port fails instead of sharing it.
     int second_rc = 0;
-    const std::string second = run_tuner({"serve", "--port", std::to_string(server.port()), "--db", tmp.path("other.db")}, &second_rc);
+    const std::string second =
+        run_tuner({"serve", "--port", std::to_string(server.port()), "--db", tmp.path("other.db")},
+                  &second_rc);
     EXPECT_EQ(second_rc, 1) << second;
-    EXPECT_NE(second.find("cannot listen on 127.0.0.1:" + std::to_string(server.port())), std::string::npos) << second;
+    EXPECT_NE(second.find("cannot listen on 127.0.0.1:" + std::to_string(server.port())),
+              std::string::npos)
+        << second;
 
     // /v1/algos, /v1/scenarios
     EXPECT_GE(c.get("/v1/algos").json()["algos"].size(), 3u);
@@ -144,8 +166,9 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
         {"[1,2]", 400, "", "must be a JSON object"},
         {"", 400, "body", "invalid JSON"},
         {std::string(200000, '['), 400, "body", "nested deeper than 64 levels"},
-        {"{\"controller\":\"stsmc\",\"scenario\":" + std::string(5000, '[') + std::string(5000, ']') + "}", 400, "body",
-         "nested deeper"},
+        {"{\"controller\":\"stsmc\",\"scenario\":" + std::string(5000, '[') +
+             std::string(5000, ']') + "}",
+         400, "body", "nested deeper"},
         {R"({"controller":"stsmc","colour":"red"})", 400, "colour", "unknown field"},
         {R"({"algo":"pso"})", 400, "controller", "controller: is required"},
         {R"({"controller":"pid"})", 400, "controller", "controller:"},
@@ -154,16 +177,20 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
         {R"({"controller":"stsmc","seed":1.5})", 400, "seed", "must be an integer"},
         {R"({"controller":"stsmc","seed":-3})", 400, "seed", "seed: must be >= 0, got -3"},
         {R"({"controller":"stsmc","seed":18446744073709551615})", 400, "seed", "out of range"},
-        {R"({"controller":"stsmc","max_evals":0})", 400, "max_evals", "max_evals: must be at least 1, got 0"},
-        {R"({"controller":"stsmc","time_limit":-1})", 400, "time_limit", "time_limit: must be a finite number > 0"},
+        {R"({"controller":"stsmc","max_evals":0})", 400, "max_evals",
+         "max_evals: must be at least 1, got 0"},
+        {R"({"controller":"stsmc","time_limit":-1})", 400, "time_limit",
+         "time_limit: must be a finite number > 0"},
         {R"({"controller":"stsmc","target":"low"})", 400, "target", "must be a number"},
         {R"({"controller":"stsmc","algo":"annealing"})", 400, "algo", "algo: unknown algorithm"},
         {R"({"controller":"stsmc","bounds":"q=1:2"})", 400, "bounds", "bounds: 'q' is not a gain"},
-        {R"({"controller":"stsmc","scenario":"/etc/passwd"})", 400, "scenario", "not a shipped scenario"},
-        {R"({"controller":"stsmc","scenario":"../data/scenarios/paper-nominal"})", 400, "scenario", "not a shipped scenario"},
+        {R"({"controller":"stsmc","scenario":"/etc/passwd"})", 400, "scenario",
+         "not a shipped scenario"},
+        {R"({"controller":"stsmc","scenario":"../data/scenarios/paper-nominal"})", 400, "scenario",
+         "not a shipped scenario"},
         {R"({"controller":"stsmc","scenario":42})", 400, "scenario", "inline scenario object"},
-        {R"({"controller":"stsmc","scenario":{"name":"x","reference":{"kind":"step","value":1},"horizon":1,"dt":0}})", 400,
-         "scenario", "scenario: dt"},
+        {R"({"controller":"stsmc","scenario":{"name":"x","reference":{"kind":"step","value":1},"horizon":1,"dt":0}})",
+         400, "scenario", "scenario: dt"},
         // The sample limit applies to inline scenarios as to files.
         {R"({"controller":"stsmc","scenario":{"name":"x","reference":{"kind":"step","value":1},"horizon":1000,"dt":1e-5}})",
          400, "scenario", "scenario: "},
@@ -179,19 +206,23 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
             EXPECT_TRUE(j["field"].is_null()) << r.body;
         else
             EXPECT_EQ(j.value("field", ""), b.field) << r.body;
-        EXPECT_NE(j.value("error", "").find(b.message_part), std::string::npos) << b.body << " → " << r.body;
+        EXPECT_NE(j.value("error", "").find(b.message_part), std::string::npos)
+            << b.body << " → " << r.body;
     }
     // The same words as the CLI: tuner --max-evals 0 says "--max-evals: must be at least 1, got 0".
     int rc = 0;
     const std::string cli = run_tuner({"--controller", "stsmc", "--max-evals", "0"}, &rc);
     EXPECT_EQ(rc, 2);
     EXPECT_NE(cli.find("--max-evals: must be at least 1, got 0"), std::string::npos) << cli;
-    const std::string via = run_tuner({"submit", "--server", server.url(), "--controller", "stsmc", "--max-evals", "0"}, &rc);
+    const std::string via = run_tuner(
+        {"submit", "--server", server.url(), "--controller", "stsmc", "--max-evals", "0"}, &rc);
     EXPECT_EQ(rc, 2);
-    EXPECT_NE(via.find("tuner: error: --max-evals: must be at least 1, got 0"), std::string::npos) << via;
+    EXPECT_NE(via.find("tuner: error: --max-evals: must be at least 1, got 0"), std::string::npos)
+        << via;
 
     // A body over 1 MiB: 413.
-    const std::string huge = "{\"controller\":\"stsmc\",\"pad\":\"" + std::string(1100000, 'x') + "\"}";
+    const std::string huge =
+        "{\"controller\":\"stsmc\",\"pad\":\"" + std::string(1100000, 'x') + "\"}";
     const auto big = c.post("/v1/jobs", huge);
     EXPECT_EQ(big.status, 413) << big.body.substr(0, 200);
     // Unknown job, bad query, unknown route.
@@ -214,7 +245,8 @@ TEST(Serve, BearerTokenIsRequiredWithTokenFile) {
     TempDir tmp;
     { std::ofstream(tmp.path("token")) << "s3cret-token\n"; }
     Server server(tmp.dir, {"--db", tmp.path("jobs.db"), "--token-file", tmp.path("token")});
-    Client none(server.port()), wrong(server.port(), "s3cret-tokeN"), right(server.port(), "s3cret-token");
+    Client none(server.port()), wrong(server.port(), "s3cret-tokeN"),
+        right(server.port(), "s3cret-token");
     for (const char* path : {"/v1/health", "/v1/jobs", "/v1/jobs/1", "/v1/algos"}) {
         EXPECT_EQ(none.get(path).status, 401) << path;
         EXPECT_EQ(wrong.get(path).status, 401) << path;
@@ -231,7 +263,8 @@ TEST(Serve, BearerTokenIsRequiredWithTokenFile) {
     int rc = 0;
     run_tuner({"status", "--server", server.url(), "1"}, &rc);
     EXPECT_EQ(rc, 2);
-    const json s = json::parse(run_tuner({"status", "--server", server.url(), "--token-file", tmp.path("token"), "1"}, &rc));
+    const json s = json::parse(run_tuner(
+        {"status", "--server", server.url(), "--token-file", tmp.path("token"), "1"}, &rc));
     EXPECT_EQ(rc, 0);
     EXPECT_EQ(s["status"], "done");
     EXPECT_EQ(server.stop(), 0);
@@ -242,7 +275,8 @@ TEST(Serve, CancelKeepsBestSoFarAndSseStreamsEveryIteration) {
     Server server(tmp.dir, {"--db", tmp.path("jobs.db"), "--workers", "1"});
     Client c(server.port());
     // A long job (it will be cancelled), and one queued behind it.
-    const auto long_id = submit(c, {{"controller", "stsmc"}, {"max_evals", 30000}, {"scenario", "tracking"}});
+    const auto long_id =
+        submit(c, {{"controller", "stsmc"}, {"max_evals", 30000}, {"scenario", "tracking"}});
     const auto queued_id = submit(c, {{"controller", "stsmc"}, {"max_evals", 60}});
     // Its event stream, read while it runs.
     std::string events;
@@ -272,11 +306,15 @@ TEST(Serve, CancelKeepsBestSoFarAndSseStreamsEveryIteration) {
     EXPECT_EQ(job["result"]["best_gains"], job["progress"]["best_gains"]);
     EXPECT_EQ(c.post(fmt::format("/v1/jobs/{}/cancel", long_id), std::string()).status, 409);
     // One progress event per history row, then the end.
-    const auto rows = c.get(fmt::format("/v1/jobs/{}/history", long_id), "application/json").json()["rows"].size();
+    const auto rows = c.get(fmt::format("/v1/jobs/{}/history", long_id), "application/json")
+                          .json()["rows"]
+                          .size();
     std::size_t progress = 0;
-    for (std::size_t p = 0; (p = events.find("event: progress\n", p)) != std::string::npos; ++p) ++progress;
+    for (std::size_t p = 0; (p = events.find("event: progress\n", p)) != std::string::npos; ++p)
+        ++progress;
     EXPECT_EQ(progress, rows);
-    EXPECT_NE(events.find("event: end\ndata: {\"status\":\"cancelled\"}"), std::string::npos) << events.substr(events.size() > 300 ? events.size() - 300 : 0);
+    EXPECT_NE(events.find("event: end\ndata: {\"status\":\"cancelled\"}"), std::string::npos)
+        << events.substr(events.size() > 300 ? events.size() - 300 : 0);
     // A finished job's stream replays its history and ends.
     const auto replay = c.get(fmt::format("/v1/jobs/{}/events", long_id), "text/event-stream");
     EXPECT_NE(replay.body.find("event: end"), std::string::npos);
@@ -286,7 +324,8 @@ TEST(Serve, CancelKeepsBestSoFarAndSseStreamsEveryIteration) {
 TEST(Serve, KillNineMidJobThenRestartAndResume) {
     TempDir tmp;
     const std::string db = tmp.path("jobs.db");
-    const json long_job = {{"controller", "stsmc"}, {"seed", 4}, {"max_evals", 1200}, {"scenario", "tracking"}};
+    const json long_job = {
+        {"controller", "stsmc"}, {"seed", 4}, {"max_evals", 1200}, {"scenario", "tracking"}};
     std::int64_t a = 0, b = 0, cc = 0;
     {
         Server server(tmp.dir, {"--db", db, "--workers", "1"}, "first");
@@ -301,12 +340,15 @@ TEST(Serve, KillNineMidJobThenRestartAndResume) {
     EXPECT_EQ(sqlite_query(db, "PRAGMA integrity_check"), "ok\n");
     EXPECT_EQ(sqlite_query(db, "SELECT id, status FROM jobs ORDER BY id"),
               fmt::format("{}|running\n{}|queued\n{}|queued\n", a, b, cc));
-    const std::string rows_at_crash = sqlite_query(db, fmt::format("SELECT COUNT(*) FROM history WHERE job_id = {}", a));
-    EXPECT_EQ(sqlite_query(db, fmt::format("SELECT iteration FROM jobs WHERE id = {}", a)), rows_at_crash);
+    const std::string rows_at_crash =
+        sqlite_query(db, fmt::format("SELECT COUNT(*) FROM history WHERE job_id = {}", a));
+    EXPECT_EQ(sqlite_query(db, fmt::format("SELECT iteration FROM jobs WHERE id = {}", a)),
+              rows_at_crash);
 
     std::uint64_t evaluations_kept = 0;
     {
-        // Restart without --resume: the running job is interrupted with what it had; the queued run.
+        // Restart without --resume: the running job is interrupted with what it had; the queued
+        // run.
         Server server(tmp.dir, {"--db", db, "--workers", "1"}, "second");
         Client c(server.port());
         const json ja = c.get(fmt::format("/v1/jobs/{}", a)).json();
@@ -328,14 +370,18 @@ TEST(Serve, KillNineMidJobThenRestartAndResume) {
         ASSERT_EQ(ja.value("status", ""), "done") << ja.dump();
         EXPECT_EQ(ja["attempts"], 2);
         int rc = 0;
-        const json cli = json::parse(run_tuner({"--controller", "stsmc", "--seed", "4", "--max-evals", "1200", "--scenario",
-                                                source("data/scenarios/tracking.json"), "--json"}, &rc));
+        const json cli =
+            json::parse(run_tuner({"--controller", "stsmc", "--seed", "4", "--max-evals", "1200",
+                                   "--scenario", source("data/scenarios/tracking.json"), "--json"},
+                                  &rc));
         EXPECT_EQ(comparable(ja["result"]), comparable(cli));
         EXPECT_EQ(c.get("/v1/jobs").json()["jobs"].size(), 3u);
         EXPECT_EQ(server.stop(), 0);
     }
     EXPECT_EQ(sqlite_query(db, "PRAGMA integrity_check"), "ok\n");
-    std::printf("[ crash test ] kill -9 with job %lld running at %llu evaluations: integrity ok, job interrupted "
-                "with its progress, queued jobs ran after restart, --resume gave tuner --json's result\n",
-                static_cast<long long>(a), static_cast<unsigned long long>(evaluations_kept));
+    std::printf(
+        "[ crash test ] kill -9 with job %lld running at %llu evaluations: integrity ok, job "
+        "interrupted "
+        "with its progress, queued jobs ran after restart, --resume gave tuner --json's result\n",
+        static_cast<long long>(a), static_cast<unsigned long long>(evaluations_kept));
 }

@@ -4,6 +4,7 @@
 // second, sends the signal, and then checks that the run stopped promptly, that every output file
 // is whole (written to a temporary file, then renamed) and that no temporary file is left behind.
 // Every wait is bounded: a program that does not stop is killed with SIGKILL and the test fails.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +12,6 @@
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -39,8 +39,9 @@ struct Tmp {
 };
 
 std::string describe(const e2e::Finished& r) {
-    return fmt::format("exit {} (exited {}, signal {}, timed out {})\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code,
-                       r.exited, r.term_signal, r.timed_out, r.out, r.err);
+    return fmt::format(
+        "exit {} (exited {}, signal {}, timed out {})\n--- stdout ---\n{}\n--- stderr ---\n{}",
+        r.exit_code, r.exited, r.term_signal, r.timed_out, r.out, r.err);
 }
 
 // Every file under `dir`, relative, sorted.
@@ -53,7 +54,8 @@ std::vector<std::string> files_under(const std::string& dir) {
 }
 
 void expect_no_temp_files(const std::string& dir) {
-    for (const auto& f : files_under(dir)) EXPECT_EQ(f.find(".tmp."), std::string::npos) << "temporary file left: " << f;
+    for (const auto& f : files_under(dir))
+        EXPECT_EQ(f.find(".tmp."), std::string::npos) << "temporary file left: " << f;
 }
 
 std::vector<std::string> split(const std::string& s, char sep) {
@@ -73,17 +75,23 @@ bool parses_as_number(const std::string& cell, double& x) {
 }
 
 // Starts `program`, lets it run ~1 s after its handler is installed, sends `signal`, waits.
-e2e::Finished interrupt(const std::string& program, const std::vector<std::string>& args, int signal) {
+e2e::Finished interrupt(const std::string& program, const std::vector<std::string>& args,
+                        int signal) {
     e2e::Process p = e2e::start(program, args);
     const bool catching = e2e::wait_until_catching(p, signal, kStartTimeout);
     if (catching) std::this_thread::sleep_for(std::chrono::milliseconds(1000));
     e2e::send_signal(p, signal);
     const auto t0 = std::chrono::steady_clock::now();
     e2e::Finished r = e2e::finish(p, kStopTimeout);
-    const double stop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    EXPECT_TRUE(catching) << program << " never installed a handler for signal " << signal << "\n" << describe(r);
-    EXPECT_FALSE(r.timed_out) << program << " did not stop within " << e2e::scaled_timeout(kStopTimeout) << " s of the signal\n" << describe(r);
-    EXPECT_TRUE(r.exited) << program << " was killed by the signal instead of handling it\n" << describe(r);
+    const double stop_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_TRUE(catching) << program << " never installed a handler for signal " << signal << "\n"
+                          << describe(r);
+    EXPECT_FALSE(r.timed_out) << program << " did not stop within "
+                              << e2e::scaled_timeout(kStopTimeout) << " s of the signal\n"
+                              << describe(r);
+    EXPECT_TRUE(r.exited) << program << " was killed by the signal instead of handling it\n"
+                          << describe(r);
     ::testing::Test::RecordProperty("stop_seconds", fmt::format("{:.3f}", stop_s));
     return r;
 }
@@ -124,7 +132,8 @@ void check_history(const std::string& path, const Json& result) {
         EXPECT_EQ(rows.back()[3], result["best_cost"].get<double>());
     }
     ASSERT_EQ(result["best_gains"].size(), 3u);
-    for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(rows.back()[4 + i], result["best_gains"][i].get<double>());
+    for (std::size_t i = 0; i < 3; ++i)
+        EXPECT_EQ(rows.back()[4 + i], result["best_gains"][i].get<double>());
 }
 
 void tuner_case(int signal, int expected_exit) {
@@ -132,7 +141,8 @@ void tuner_case(int signal, int expected_exit) {
     const std::string history = t.path("H.csv");
     // 300 000 evaluations: minutes of work, so the signal, not the budget, ends the run.
     const auto r = interrupt("tuner",
-                             {"--algo", "pso", "--controller", "stsmc", "--max-evals", "300000", "--history", history, "--json"},
+                             {"--algo", "pso", "--controller", "stsmc", "--max-evals", "300000",
+                              "--history", history, "--json"},
                              signal);
     ASSERT_TRUE(r.exited) << describe(r);
     EXPECT_EQ(r.exit_code, expected_exit) << describe(r);
@@ -147,7 +157,8 @@ void tuner_case(int signal, int expected_exit) {
     ASSERT_TRUE(j["evaluations"].is_number_unsigned()) << r.out;
     EXPECT_GT(j["evaluations"].get<std::uint64_t>(), 0u);
     EXPECT_LT(j["evaluations"].get<std::uint64_t>(), 300000u);
-    EXPECT_EQ(j["evaluations"].get<std::uint64_t>() % 30, 0u) << "stopped inside an iteration (swarm of 30)";
+    EXPECT_EQ(j["evaluations"].get<std::uint64_t>() % 30, 0u)
+        << "stopped inside an iteration (swarm of 30)";
     check_history(history, j);
     EXPECT_EQ(files_under(t.dir), std::vector<std::string>{"H.csv"});
     expect_no_temp_files(t.dir);
@@ -155,9 +166,11 @@ void tuner_case(int signal, int expected_exit) {
 
 std::string long_suite(const std::string& dir) {
     const std::string path = dir + "/suite.json";
-    e2e::write_file(path, R"({"name": "long", "problems": [{"controller": "stsmc", "scenario": ")" +
-                              e2e::source_path("data/scenarios/paper-nominal.json") +
-                              R"("}], "algorithms": ["pso:paper", "nlopt:LN_BOBYQA"], "seeds": 3, "max_evals": 200000})");
+    e2e::write_file(
+        path,
+        R"({"name": "long", "problems": [{"controller": "stsmc", "scenario": ")" +
+            e2e::source_path("data/scenarios/paper-nominal.json") +
+            R"("}], "algorithms": ["pso:paper", "nlopt:LN_BOBYQA"], "seeds": 3, "max_evals": 200000})");
     return path;
 }
 
@@ -165,7 +178,8 @@ void compare_case(int signal, int expected_exit) {
     const Tmp t;
     const std::string suite = long_suite(t.dir);
     const std::string out = t.path("report");
-    const auto r = interrupt("compare", {"--suite", suite, "--out", out, "--threads", "2", "--quiet"}, signal);
+    const auto r =
+        interrupt("compare", {"--suite", suite, "--out", out, "--threads", "2", "--quiet"}, signal);
     ASSERT_TRUE(r.exited) << describe(r);
     EXPECT_EQ(r.exit_code, expected_exit) << describe(r);
 
@@ -189,11 +203,13 @@ void compare_case(int signal, int expected_exit) {
         const auto cells = split(line, ',');
         ASSERT_EQ(cells.size(), header.size()) << line;
         const std::string& status = cells[3];
-        EXPECT_TRUE(status == "interrupted" || status == "not_run") << "unexpected status in " << line;
+        EXPECT_TRUE(status == "interrupted" || status == "not_run")
+            << "unexpected status in " << line;
         if (status == "interrupted") {
             ++interrupted;
             double cost = 0;
-            EXPECT_TRUE(parses_as_number(cells[4], cost)) << "interrupted run without its best-so-far: " << line;
+            EXPECT_TRUE(parses_as_number(cells[4], cost))
+                << "interrupted run without its best-so-far: " << line;
             EXPECT_EQ(cells[7], "interrupted") << line;
         }
     }

@@ -1,19 +1,20 @@
 #include "e2e_support.hpp"
 
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
-#include <fcntl.h>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
 
 namespace e2e {
 
@@ -24,7 +25,9 @@ double timeout_scale() {
         char* end = nullptr;
         const double x = std::strtod(text, &end);
         if (end == text || *end != '\0' || !std::isfinite(x) || x < 1 || x > 1000)
-            throw std::runtime_error(std::string("TUNER_TEST_TIMEOUT_SCALE must be a number from 1 to 1000, not '") + text + "'");
+            throw std::runtime_error(
+                std::string("TUNER_TEST_TIMEOUT_SCALE must be a number from 1 to 1000, not '") +
+                text + "'");
         return x;
     }();
     return scale;
@@ -33,10 +36,13 @@ double timeout_scale() {
 double scaled_timeout(double seconds) { return seconds * timeout_scale(); }
 
 std::string bin(const std::string& program) {
-    if (!program.empty() && program[0] == '/') return program;  // a program outside the build (mpirun)
+    if (!program.empty() && program[0] == '/')
+        return program;  // a program outside the build (mpirun)
     return std::string(TUNER_BIN_DIR) + "/" + program;
 }
-std::string source_path(const std::string& relative) { return std::string(TUNER_SOURCE_DIR) + "/" + relative; }
+std::string source_path(const std::string& relative) {
+    return std::string(TUNER_SOURCE_DIR) + "/" + relative;
+}
 
 std::string temp_dir() {
     std::string pattern = (std::filesystem::temp_directory_path() / "tuner-e2e-XXXXXX").string();
@@ -85,7 +91,8 @@ Run run(const std::string& program, const std::vector<std::string>& args, double
         ::_exit(127);
     }
     int status = 0;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
     while (::waitpid(pid, &status, WNOHANG) == 0) {
         if (std::chrono::steady_clock::now() > deadline) {
             ::kill(pid, SIGKILL);
@@ -95,7 +102,8 @@ Run run(const std::string& program, const std::vector<std::string>& args, double
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     Run r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status)
+                                    : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
     r.out = read_file(out_path);
     r.err = read_file(err_path);
     std::filesystem::remove_all(dir);
@@ -135,7 +143,8 @@ Process start(const std::string& program, const std::vector<std::string>& args) 
 }
 
 namespace {
-// The SigCgt mask of /proc/PID/status (hex, bit n-1 for signal n); nullopt once the process is gone.
+// The SigCgt mask of /proc/PID/status (hex, bit n-1 for signal n); nullopt once the process is
+// gone.
 std::optional<unsigned long long> caught_signals(int pid) {
     std::ifstream in("/proc/" + std::to_string(pid) + "/status");
     std::string line;
@@ -146,11 +155,13 @@ std::optional<unsigned long long> caught_signals(int pid) {
 }  // namespace
 
 bool wait_until_catching(const Process& p, int signal, double timeout_s) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
     while (std::chrono::steady_clock::now() < deadline) {
         // WNOWAIT: leave an exited child for finish() to collect.
         siginfo_t info{};
-        if (::waitid(P_PID, static_cast<id_t>(p.pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == p.pid)
+        if (::waitid(P_PID, static_cast<id_t>(p.pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+            info.si_pid == p.pid)
             return false;
         const auto mask = caught_signals(p.pid);
         if (mask && (*mask >> (signal - 1)) & 1ULL) return true;
@@ -167,7 +178,8 @@ Finished finish(Process& p, double timeout_s) {
     Finished r;
     if (p.pid <= 0) return r;
     int status = 0;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(scaled_timeout(timeout_s));
     while (::waitpid(p.pid, &status, WNOHANG) == 0) {
         if (std::chrono::steady_clock::now() > deadline) {
             r.timed_out = true;
@@ -199,7 +211,8 @@ std::string csv_without_columns(const std::string& csv, const std::vector<std::s
         std::istringstream l(line);
         while (std::getline(l, cell, ',')) cells.push_back(cell);
         if (header) {
-            for (const auto& c : cells) drop.push_back(std::find(names.begin(), names.end(), c) != names.end());
+            for (const auto& c : cells)
+                drop.push_back(std::find(names.begin(), names.end(), c) != names.end());
             header = false;
         }
         for (std::size_t i = 0; i < cells.size(); ++i)

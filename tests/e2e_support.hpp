@@ -12,15 +12,16 @@ struct Run {
 
 // Every wait bound of the harness (run, wait_until_catching, finish, and the serve harness's) is
 // multiplied by TUNER_TEST_TIMEOUT_SCALE when it is set (a number >= 1; anything else is an error
-// that fails the first test using it). scripts/sanitize.sh sets it: the same test under ASan or TSan
-// is several times slower, and more so on a loaded machine, and a bound that expires there kills
-// a program that was only slow (exit 137). Unset (the normal build), the bounds are as written.
+// that fails the first test using it). scripts/sanitize.sh sets it: the same test under ASan or
+// TSan is several times slower, and more so on a loaded machine, and a bound that expires there
+// kills a program that was only slow (exit 137). Unset (the normal build), the bounds are as
+// written.
 double timeout_scale();
 // `seconds` times timeout_scale().
 double scaled_timeout(double seconds);
 
-// Runs build/bin/PROGRAM (or PROGRAM itself when it is an absolute path) with args (no shell), optional stdin text; times out after
-// scaled_timeout(timeout_s).
+// Runs build/bin/PROGRAM (or PROGRAM itself when it is an absolute path) with args (no shell),
+// optional stdin text; times out after scaled_timeout(timeout_s).
 Run run(const std::string& program, const std::vector<std::string>& args, double timeout_s = 120);
 
 std::string bin(const std::string& program);

@@ -12,8 +12,8 @@
 #include <string>
 
 #include "core/batch_rollout.hpp"
-#include "core/lanes_simd.hpp"
 #include "core/cost_engine.hpp"
+#include "core/lanes_simd.hpp"
 #include "core/simulator.hpp"
 #include "core/sine.hpp"
 
@@ -160,7 +160,8 @@ TEST(BatchSine, SpecialValues) {
 TEST(BatchSine, EveryPackWidthGivesTheScalarBits) {
     std::mt19937_64 rng(3);
     std::uniform_real_distribution<double> wide(-100.0, 100.0);
-    const double specials[] = {0.0, -0.0, std::nan(""), HUGE_VAL, 1e300, std::numbers::pi / 2, 5e-324, -7.0};
+    const double specials[] = {0.0,    -0.0, std::nan(""), HUGE_VAL, 1e300, std::numbers::pi / 2,
+                               5e-324, -7.0};
     for (int trial = 0; trial < 20'000; ++trial) {
         S8::D x = S8::splat(0);
         for (int i = 0; i < 8; ++i)
@@ -181,7 +182,8 @@ TEST(BatchSine, EveryPackWidthGivesTheScalarBits) {
 TEST(BatchRollout, MatchesScalarBitForBitAtThePaperGains) {
     for (const char* name : kScenarios)
         for (ControllerKind kind : kControllers)
-            expect_batch_matches_scalar(load(name), kind, controller_info(kind).paper_gains, "paper gains");
+            expect_batch_matches_scalar(load(name), kind, controller_info(kind).paper_gains,
+                                        "paper gains");
 }
 
 // Under AddressSanitizer every 32- and 64-byte vector load and store becomes a library call, and
@@ -199,8 +201,9 @@ TEST(BatchRollout, MatchesScalarBitForBitAtRandomGainsPerController) {
     for (const char* name : kScenarios) {
         const Scenario s = load(name);
         for (ControllerKind kind : kControllers)
-            expect_batch_matches_scalar(s, kind, random_gains(kind, kRandomVectors, 2024 + static_cast<unsigned>(kind)),
-                                        "random gains");
+            expect_batch_matches_scalar(
+                s, kind, random_gains(kind, kRandomVectors, 2024 + static_cast<unsigned>(kind)),
+                "random gains");
     }
 }
 
@@ -226,8 +229,10 @@ TEST(BatchRollout, DivergingLanesLeaveTheOthersAsTheyWouldBeAlone) {
         for (std::size_t i = 0; i < jobs.size(); ++i) {
             std::vector<RolloutResult> alone(1);
             rollout_batch(s, kind, std::span(jobs).subspan(i, 1), alone, target);
-            EXPECT_EQ(difference(mixed[i], alone[0]), "") << "job " << i << " " << simd_target_name(target);
-            EXPECT_EQ(difference(mixed[i], rollout(s, kind, jobs[i].gains, s.plant)), "") << "job " << i;
+            EXPECT_EQ(difference(mixed[i], alone[0]), "")
+                << "job " << i << " " << simd_target_name(target);
+            EXPECT_EQ(difference(mixed[i], rollout(s, kind, jobs[i].gains, s.plant)), "")
+                << "job " << i;
             diverged += mixed[i].diverged;
         }
         EXPECT_EQ(diverged, 4);  // i = 1, 4, 7, 10
@@ -248,7 +253,9 @@ TEST(BatchRollout, AnAllDivergedBatchStopsAndReportsEachLane) {
         rollout_batch(s, ControllerKind::stsmc, jobs, batched, target);
         for (std::size_t i = 0; i < jobs.size(); ++i) {
             EXPECT_TRUE(batched[i].diverged);
-            EXPECT_EQ(difference(batched[i], rollout(s, ControllerKind::stsmc, jobs[i].gains, s.plant)), "");
+            EXPECT_EQ(
+                difference(batched[i], rollout(s, ControllerKind::stsmc, jobs[i].gains, s.plant)),
+                "");
         }
     }
 }
@@ -261,7 +268,8 @@ TEST(BatchRollout, AJobsResultDoesNotDependOnItsPositionInTheBatch) {
     std::vector<RolloutResult> in_order(jobs.size()), reversed(jobs.size());
     rollout_batch(s, ControllerKind::stsmc, jobs, in_order);
     std::reverse(jobs.begin(), jobs.end());
-    rollout_batch(s, ControllerKind::stsmc, std::span(jobs).subspan(1), std::span(reversed).subspan(1));
+    rollout_batch(s, ControllerKind::stsmc, std::span(jobs).subspan(1),
+                  std::span(reversed).subspan(1));
     rollout_batch(s, ControllerKind::stsmc, std::span(jobs).first(1), std::span(reversed).first(1));
     for (std::size_t i = 0; i < jobs.size(); ++i)
         EXPECT_EQ(difference(in_order[i], reversed[jobs.size() - 1 - i]), "") << i;
@@ -273,7 +281,8 @@ TEST(BatchRollout, RejectsContinuousMode) {
     const std::vector<double> g = controller_info(ControllerKind::smc).paper_gains;
     const RolloutJob job{g, &s.plant};
     std::vector<RolloutResult> r(1);
-    EXPECT_THROW(rollout_batch(s, ControllerKind::smc, std::span(&job, 1), r), std::invalid_argument);
+    EXPECT_THROW(rollout_batch(s, ControllerKind::smc, std::span(&job, 1), r),
+                 std::invalid_argument);
 }
 
 TEST(BatchCostEngine, BitIdenticalToTheScalarScenarioCostForAnyThreadCount) {
@@ -294,8 +303,10 @@ TEST(BatchCostEngine, BitIdenticalToTheScalarScenarioCostForAnyThreadCount) {
                 EXPECT_EQ(std::memcmp(costs[0].data(), costs[t].data(), 37 * sizeof(double)), 0)
                     << name << " " << controller_name(kind);
             for (std::size_t i = 0; i < 37; ++i) {
-                const auto c = evaluate_scenario(s, kind, std::span(gains).subspan(i * dim, dim)).cost;
-                const double expected = c && std::isfinite(*c) ? *c : CostEngine::kDivergencePenalty;
+                const auto c =
+                    evaluate_scenario(s, kind, std::span(gains).subspan(i * dim, dim)).cost;
+                const double expected =
+                    c && std::isfinite(*c) ? *c : CostEngine::kDivergencePenalty;
                 EXPECT_TRUE(same_bits(costs[0][i], expected))
                     << name << " " << controller_name(kind) << " #" << i << ": " << costs[0][i]
                     << " vs " << expected;

@@ -30,13 +30,17 @@ TEST(Controller, DefaultBoundsAreSpecValuesElementByElement) {
 }
 
 TEST(Controller, GainNamesInSpecOrder) {
-    EXPECT_EQ(controller_info(ControllerKind::smc).gain_names, (std::vector<std::string>{"c", "k"}));
-    EXPECT_EQ(controller_info(ControllerKind::stsmc).gain_names, (std::vector<std::string>{"c", "k1", "k2"}));
-    EXPECT_EQ(controller_info(ControllerKind::astsmc).gain_names, (std::vector<std::string>{"c", "k3", "k4", "n"}));
+    EXPECT_EQ(controller_info(ControllerKind::smc).gain_names,
+              (std::vector<std::string>{"c", "k"}));
+    EXPECT_EQ(controller_info(ControllerKind::stsmc).gain_names,
+              (std::vector<std::string>{"c", "k1", "k2"}));
+    EXPECT_EQ(controller_info(ControllerKind::astsmc).gain_names,
+              (std::vector<std::string>{"c", "k3", "k4", "n"}));
 }
 
 TEST(Controller, PaperGainsAreTable3) {
-    EXPECT_EQ(controller_info(ControllerKind::stsmc).paper_gains, (std::vector<double>{6.8089, 4.9999, 3.7992}));
+    EXPECT_EQ(controller_info(ControllerKind::stsmc).paper_gains,
+              (std::vector<double>{6.8089, 4.9999, 3.7992}));
     EXPECT_EQ(controller_info(ControllerKind::astsmc).paper_gains[3], 0.0009);
 }
 

@@ -21,7 +21,8 @@ std::vector<double> random_gains(ControllerKind kind, std::size_t count, unsigne
     std::vector<double> g;
     for (std::size_t i = 0; i < count; ++i)
         for (std::size_t j = 0; j < info.dimension(); ++j)
-            g.push_back(info.lower[j] + (info.upper[j] - info.lower[j]) * std::generate_canonical<double, 53>(rng));
+            g.push_back(info.lower[j] +
+                        (info.upper[j] - info.lower[j]) * std::generate_canonical<double, 53>(rng));
     return g;
 }
 }  // namespace
@@ -30,7 +31,8 @@ TEST(CostEngine, BitIdenticalForOneAndTwoThreads) {
     for (const char* name : {"paper-nominal", "hardware-robust"}) {
         const auto gains = random_gains(ControllerKind::astsmc, 12, 7);
         std::vector<double> c1(12), c2(12);
-        CostEngine e1(load(name), ControllerKind::astsmc, 1), e2(load(name), ControllerKind::astsmc, 2);
+        CostEngine e1(load(name), ControllerKind::astsmc, 1),
+            e2(load(name), ControllerKind::astsmc, 2);
         e1.evaluate(gains, c1);
         e2.evaluate(gains, c2);
         EXPECT_EQ(std::memcmp(c1.data(), c2.data(), sizeof(double) * 12), 0) << name;

@@ -17,7 +17,6 @@
 
 namespace {
 
-
 double shifted_sphere(std::span<const double> x) {
     double s = 0;
     for (std::size_t i = 0; i < x.size(); ++i) {
@@ -50,7 +49,8 @@ struct Recorder {
         opt::Problem p;
         p.lower = std::move(lower);
         p.upper = std::move(upper);
-        for (std::size_t i = 0; i < dim; ++i) p.names.push_back(std::to_string(i + 1).insert(0, "g"));
+        for (std::size_t i = 0; i < dim; ++i)
+            p.names.push_back(std::to_string(i + 1).insert(0, "g"));
         p.objective = [this](std::span<const double> x, std::span<double> f) {
             EXPECT_EQ(x.size(), f.size() * dim);
             for (std::size_t i = 0; i < f.size(); ++i) {
@@ -83,15 +83,14 @@ std::vector<std::string> all_algorithms() {
     return out;
 }
 
-
 bool is_pso_first(const std::string& name) { return name.rfind("pso", 0) == 0; }
 bool is_local_nlopt(const std::string& name) { return name.rfind("nlopt:LN_", 0) == 0; }
 bool is_single_nlopt(const std::string& name) {
     return name.rfind("nlopt:", 0) == 0 && name.find('>') == std::string::npos;
 }
 
-opt::Result run(const std::string& algo, const opt::Problem& p, std::optional<std::uint64_t> max_evals,
-                std::uint64_t seed = 7) {
+opt::Result run(const std::string& algo, const opt::Problem& p,
+                std::optional<std::uint64_t> max_evals, std::uint64_t seed = 7) {
     opt::RunOptions o;
     o.seed = seed;
     o.budget.max_evals = max_evals;
@@ -116,9 +115,11 @@ TEST(OptBudget, MaxEvalsIsNeverExceededByAnyAlgorithm) {
                 EXPECT_EQ(rec.count(), cap);
             }
             if (rec.count() == cap) {
-                EXPECT_EQ(r.stop_reason, opt::StopReason::max_evals) << opt::stop_reason_name(r.stop_reason);
+                EXPECT_EQ(r.stop_reason, opt::StopReason::max_evals)
+                    << opt::stop_reason_name(r.stop_reason);
             } else {
-                EXPECT_EQ(r.stop_reason, opt::StopReason::converged) << opt::stop_reason_name(r.stop_reason);
+                EXPECT_EQ(r.stop_reason, opt::StopReason::converged)
+                    << opt::stop_reason_name(r.stop_reason);
             }
             ASSERT_FALSE(r.history.empty());
             EXPECT_EQ(r.history.back().evaluations, rec.count());
@@ -145,8 +146,8 @@ TEST(OptBudget, MaxEvalsNotAMultipleOfTheSwarm) {
 
 TEST(OptBudget, TinyBudgets) {
     for (std::uint64_t cap : {1, 2}) {
-        for (const std::string algo : {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_MLSL_LDS",
-                                       "pso:clerc>nlopt:LN_BOBYQA"}) {
+        for (const std::string algo : {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L",
+                                       "nlopt:GN_MLSL_LDS", "pso:clerc>nlopt:LN_BOBYQA"}) {
             SCOPED_TRACE(algo + " max_evals " + std::to_string(cap));
             Recorder rec;
             const auto p = box3(rec);
@@ -191,7 +192,8 @@ TEST(OptBudget, LocalNloptRestartsUntilTheDefaultBudgetIsSpent) {
     EXPECT_EQ(rec.points.front(), (std::vector<double>{0, 0, 0}));
     // Restarts: points far from the optimum keep appearing after the first run converged.
     std::size_t far_late = 0;
-    for (std::size_t k = 500; k < rec.points.size(); ++k) far_late += shifted_sphere(rec.points[k]) > 1.0;
+    for (std::size_t k = 500; k < rec.points.size(); ++k)
+        far_late += shifted_sphere(rec.points[k]) > 1.0;
     EXPECT_GT(far_late, 10u);
 }
 
@@ -218,7 +220,8 @@ TEST(OptBudget, HistoryRowsFollowTheEvaluationsForEveryAlgorithm) {
         double running_min = HUGE_VAL;
         for (std::size_t k = 0; k < r.history.size(); ++k) {
             const auto& row = r.history[k];
-            for (std::size_t i = 0; i < rec.batches[k]; ++i) running_min = std::min(running_min, rec.values[evals + i]);
+            for (std::size_t i = 0; i < rec.batches[k]; ++i)
+                running_min = std::min(running_min, rec.values[evals + i]);
             evals += rec.batches[k];
             EXPECT_EQ(row.iteration, k + 1);
             EXPECT_EQ(row.evaluations, evals);
@@ -228,7 +231,8 @@ TEST(OptBudget, HistoryRowsFollowTheEvaluationsForEveryAlgorithm) {
             ASSERT_EQ(row.best_x.size(), 2u);
             EXPECT_EQ(shifted_rastrigin(row.best_x), row.best_cost) << "row " << k;
             if (k > 0) {
-                EXPECT_LE(row.best_cost, r.history[k - 1].best_cost) << "best_cost increased at row " << k;
+                EXPECT_LE(row.best_cost, r.history[k - 1].best_cost)
+                    << "best_cost increased at row " << k;
                 EXPECT_GE(row.wall_time_s, r.history[k - 1].wall_time_s);
             }
         }
@@ -266,10 +270,11 @@ TEST(OptBudget, TimeLimitStopsAtTheFirstBatchStartingAfterIt) {
     // if and only if k·kBatch < kLimit. Binary fractions keep the sums exact: 16 batches.
     constexpr double kLimit = 0.25, kBatch = 1.0 / 64;
     constexpr std::size_t kExpectedBatches = 16;
-    for (const std::string algo : {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
+    for (const std::string algo :
+         {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
         SCOPED_TRACE(algo);
         Recorder rec;
-        double now = 1000.0;  // any epoch: only differences count
+        double now = 1000.0;         // any epoch: only differences count
         std::vector<double> starts;  // simulated time at which each batch started
         const auto p = box3(rec);
         opt::Problem slow = p;
@@ -283,12 +288,16 @@ TEST(OptBudget, TimeLimitStopsAtTheFirstBatchStartingAfterIt) {
         o.budget.time_limit_s = kLimit;
         // Well over the limit if it were ignored: 40 swarms of 30, 40 NLopt evaluations, or
         // 8 swarms then 60 evaluations for the two stages.
-        o.budget.max_evals = algo.find('>') != std::string::npos ? 300 : is_pso_first(algo) ? 40 * 30 : 40;
+        o.budget.max_evals = algo.find('>') != std::string::npos ? 300
+                             : is_pso_first(algo)                ? 40 * 30
+                                                                 : 40;
         const opt::Result r = opt::make_optimizer(algo)->minimize(slow, o);
-        EXPECT_EQ(r.stop_reason, opt::StopReason::time_limit) << opt::stop_reason_name(r.stop_reason);
+        EXPECT_EQ(r.stop_reason, opt::StopReason::time_limit)
+            << opt::stop_reason_name(r.stop_reason);
         ASSERT_EQ(starts.size(), kExpectedBatches);
         EXPECT_EQ(rec.batches.size(), kExpectedBatches);
-        for (std::size_t k = 0; k < starts.size(); ++k) EXPECT_EQ(starts[k], static_cast<double>(k) * kBatch);
+        for (std::size_t k = 0; k < starts.size(); ++k)
+            EXPECT_EQ(starts[k], static_cast<double>(k) * kBatch);
         EXPECT_EQ(r.wall_time_s, kLimit);
         // The history's wall times are the same clock, read after each batch.
         ASSERT_EQ(r.history.size(), kExpectedBatches);
@@ -344,16 +353,18 @@ TEST(OptBudget, TargetStopsAtTheFirstBatchReachingIt) {
         EXPECT_LT(r.evaluations, 20000u);
         EXPECT_EQ(r.evaluations, rec.count());
         // The first value at or below the target is in the last batch: nothing ran after it.
-        const auto first_hit = static_cast<std::size_t>(
-            std::find_if(rec.values.begin(), rec.values.end(), [&](double v) { return v <= c.target; }) -
-            rec.values.begin());
+        const auto first_hit =
+            static_cast<std::size_t>(std::find_if(rec.values.begin(), rec.values.end(),
+                                                  [&](double v) { return v <= c.target; }) -
+                                     rec.values.begin());
         ASSERT_LT(first_hit, rec.values.size());
         EXPECT_GE(first_hit, rec.count() - rec.batches.back());
     }
 }
 
 TEST(OptBudget, TargetAboveEverythingStopsAfterTheFirstBatch) {
-    for (const std::string algo : {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_ESCH"}) {
+    for (const std::string algo :
+         {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_ESCH"}) {
         SCOPED_TRACE(algo);
         Recorder rec;
         const auto p = box3(rec);
@@ -375,10 +386,12 @@ TEST(OptBudget, CancelFlagInterruptsAtTheNextIteration) {
         std::uint64_t cancel_after;  // evaluations after which the flag is set
         std::uint64_t expected;      // evaluations spent
     };
-    for (const Case& c : {Case{"pso:paper", 90, 90}, Case{"pso:clerc", 75, 90},  // 75 is reached inside swarm 3: set after it
-                          Case{"nlopt:LN_BOBYQA", 10, 10}, Case{"nlopt:LN_SBPLX", 500, 500},
-                          Case{"nlopt:GN_DIRECT_L", 10, 10}, Case{"nlopt:GN_CRS2_LM", 100, 100},
-                          Case{"nlopt:GN_MLSL_LDS", 200, 200}, Case{"pso:clerc>nlopt:LN_BOBYQA", 2405, 2405}}) {
+    for (const Case& c :
+         {Case{"pso:paper", 90, 90},
+          Case{"pso:clerc", 75, 90},  // 75 is reached inside swarm 3: set after it
+          Case{"nlopt:LN_BOBYQA", 10, 10}, Case{"nlopt:LN_SBPLX", 500, 500},
+          Case{"nlopt:GN_DIRECT_L", 10, 10}, Case{"nlopt:GN_CRS2_LM", 100, 100},
+          Case{"nlopt:GN_MLSL_LDS", 200, 200}, Case{"pso:clerc>nlopt:LN_BOBYQA", 2405, 2405}}) {
         SCOPED_TRACE(c.algo);
         std::atomic<bool> cancel{false};
         Recorder rec;
@@ -390,14 +403,16 @@ TEST(OptBudget, CancelFlagInterruptsAtTheNextIteration) {
         o.budget.max_evals = 3000;
         o.cancel = &cancel;
         const opt::Result r = opt::make_optimizer(c.algo)->minimize(p, o);
-        EXPECT_EQ(r.stop_reason, opt::StopReason::interrupted) << opt::stop_reason_name(r.stop_reason);
+        EXPECT_EQ(r.stop_reason, opt::StopReason::interrupted)
+            << opt::stop_reason_name(r.stop_reason);
         EXPECT_EQ(rec.count(), c.expected);
         EXPECT_EQ(r.evaluations, c.expected);
     }
 }
 
 TEST(OptBudget, CancelBeforeTheStartEvaluatesNothing) {
-    for (const std::string algo : {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
+    for (const std::string algo :
+         {"pso:paper", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
         SCOPED_TRACE(algo);
         std::atomic<bool> cancel{true};
         Recorder rec;

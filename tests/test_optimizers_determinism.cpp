@@ -44,7 +44,8 @@ opt::Problem threaded_problem(unsigned threads) {
         const std::size_t chunk = (n + threads - 1) / threads;
         // interleave the chunks so the threads finish in varying order
         for (unsigned t = 0; t < threads; ++t) {
-            const std::size_t b = std::min(n, (threads - 1 - t) * chunk), e = std::min(n, b + chunk);
+            const std::size_t b = std::min(n, (threads - 1 - t) * chunk),
+                              e = std::min(n, b + chunk);
             if (b < e) pool.emplace_back(work, b, e);
         }
         for (auto& th : pool) th.join();
@@ -52,7 +53,8 @@ opt::Problem threaded_problem(unsigned threads) {
     return p;
 }
 
-opt::Result run(const std::string& algo, unsigned threads, std::uint64_t seed, std::uint64_t max_evals) {
+opt::Result run(const std::string& algo, unsigned threads, std::uint64_t seed,
+                std::uint64_t max_evals) {
     const opt::Problem p = threaded_problem(threads);
     opt::RunOptions o;
     o.seed = seed;
@@ -68,23 +70,41 @@ void expect_identical(const opt::Result& a, const opt::Result& b) {
     EXPECT_EQ(a.stop_reason, b.stop_reason);
     EXPECT_TRUE(same_bits(a.best_cost, b.best_cost)) << a.best_cost << " vs " << b.best_cost;
     ASSERT_EQ(a.best_x.size(), b.best_x.size());
-    for (std::size_t j = 0; j < a.best_x.size(); ++j) EXPECT_TRUE(same_bits(a.best_x[j], b.best_x[j])) << "best_x " << j;
+    for (std::size_t j = 0; j < a.best_x.size(); ++j)
+        EXPECT_TRUE(same_bits(a.best_x[j], b.best_x[j])) << "best_x " << j;
     for (std::size_t k = 0; k < a.history.size(); ++k) {
         const auto &ra = a.history[k], &rb = b.history[k];
         ASSERT_EQ(ra.iteration, rb.iteration) << "row " << k;
         ASSERT_EQ(ra.evaluations, rb.evaluations) << "row " << k;
-        ASSERT_TRUE(same_bits(ra.best_cost, rb.best_cost)) << "row " << k << ": " << ra.best_cost << " vs " << rb.best_cost;
+        ASSERT_TRUE(same_bits(ra.best_cost, rb.best_cost))
+            << "row " << k << ": " << ra.best_cost << " vs " << rb.best_cost;
         ASSERT_EQ(ra.best_x.size(), rb.best_x.size());
-        for (std::size_t j = 0; j < ra.best_x.size(); ++j) ASSERT_TRUE(same_bits(ra.best_x[j], rb.best_x[j])) << "row " << k;
+        for (std::size_t j = 0; j < ra.best_x.size(); ++j)
+            ASSERT_TRUE(same_bits(ra.best_x[j], rb.best_x[j])) << "row " << k;
     }
 }
 
 const std::vector<std::string> kAlgorithms = {
-    "pso:paper",         "pso:clerc",         "pso:linear",        "nlopt:GN_DIRECT_L",
-    "nlopt:GN_DIRECT",   "nlopt:GN_DIRECT_L_RAND", "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES",
-    "nlopt:GN_ESCH",     "nlopt:GN_MLSL",     "nlopt:GN_MLSL_LDS", "nlopt:GN_MLSL_LDS+LN_SBPLX",
-    "nlopt:LN_BOBYQA",   "nlopt:LN_NELDERMEAD", "nlopt:LN_SBPLX",  "nlopt:LN_COBYLA",
-    "nlopt:LN_NEWUOA_BOUND", "nlopt:LN_PRAXIS", "pso:clerc>nlopt:LN_BOBYQA", "nlopt:GN_ISRES>nlopt:LN_PRAXIS",
+    "pso:paper",
+    "pso:clerc",
+    "pso:linear",
+    "nlopt:GN_DIRECT_L",
+    "nlopt:GN_DIRECT",
+    "nlopt:GN_DIRECT_L_RAND",
+    "nlopt:GN_CRS2_LM",
+    "nlopt:GN_ISRES",
+    "nlopt:GN_ESCH",
+    "nlopt:GN_MLSL",
+    "nlopt:GN_MLSL_LDS",
+    "nlopt:GN_MLSL_LDS+LN_SBPLX",
+    "nlopt:LN_BOBYQA",
+    "nlopt:LN_NELDERMEAD",
+    "nlopt:LN_SBPLX",
+    "nlopt:LN_COBYLA",
+    "nlopt:LN_NEWUOA_BOUND",
+    "nlopt:LN_PRAXIS",
+    "pso:clerc>nlopt:LN_BOBYQA",
+    "nlopt:GN_ISRES>nlopt:LN_PRAXIS",
 };
 
 TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreads) {
@@ -113,8 +133,8 @@ TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreads) {
 }
 
 TEST(OptDeterminism, AnotherRunInBetweenDoesNotLeakState) {
-    for (const std::string algo : {"pso:clerc", "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES", "nlopt:LN_PRAXIS",
-                                   "nlopt:GN_MLSL"}) {
+    for (const std::string algo :
+         {"pso:clerc", "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES", "nlopt:LN_PRAXIS", "nlopt:GN_MLSL"}) {
         SCOPED_TRACE(algo);
         const opt::Result a = run(algo, 1, 5, 500);
         (void)run(algo, 1, 6, 700);
@@ -129,8 +149,9 @@ TEST(OptDeterminism, TheSeedMatters) {
     // (DIRECT is deterministic and MLSL_LDS uses a low-discrepancy sequence: not listed. Nor is
     // LN_PRAXIS: its first run starts at the box centre and here spends the whole budget without
     // needing a random step, so the seed has nothing to change.)
-    for (const std::string algo : {"pso:paper", "pso:clerc", "pso:linear", "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES",
-                                   "nlopt:GN_ESCH", "nlopt:GN_MLSL", "nlopt:LN_BOBYQA"}) {
+    for (const std::string algo :
+         {"pso:paper", "pso:clerc", "pso:linear", "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES",
+          "nlopt:GN_ESCH", "nlopt:GN_MLSL", "nlopt:LN_BOBYQA"}) {
         SCOPED_TRACE(algo);
         const opt::Result a = run(algo, 1, 1, 900);
         const opt::Result b = run(algo, 1, 2, 900);

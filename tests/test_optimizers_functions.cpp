@@ -57,7 +57,8 @@ double rastrigin2(const double* x) {
 
 const TestFunction kSphere{"sphere", {-5, -5, -5}, {5, 5, 5}, {1.5, -2.25, 0.75}, 0.0, sphere3};
 const TestFunction kRosenbrock{"rosenbrock", {-2, -2}, {3, 3}, {1, 1}, 0.0, rosenbrock2};
-const TestFunction kRastrigin{"rastrigin", {-5.12, -5.12}, {5.12, 5.12}, {1.3, -0.7}, 0.0, rastrigin2};
+const TestFunction kRastrigin{"rastrigin", {-5.12, -5.12}, {5.12, 5.12}, {1.3, -0.7},
+                              0.0,         rastrigin2};
 
 struct Case {
     std::string algorithm;
@@ -163,7 +164,8 @@ TEST_P(OptFunctions, ReachesTheKnownOptimumWithinBudget) {
         EXPECT_EQ(r.evaluations, calls);
         ASSERT_EQ(r.best_x.size(), dim);
         double dx = 0;
-        for (std::size_t i = 0; i < dim; ++i) dx = std::max(dx, std::abs(r.best_x[i] - fn.x_star[i]));
+        for (std::size_t i = 0; i < dim; ++i)
+            dx = std::max(dx, std::abs(r.best_x[i] - fn.x_star[i]));
         EXPECT_LE(dx, c.tol_x) << "best_x[0] = " << r.best_x[0] << ", best_x[1] = " << r.best_x[1];
         EXPECT_LE(r.best_cost - fn.f_star, c.tol_f);
         EXPECT_GE(r.best_cost, fn.f_star - 1e-12);  // nothing beats the known minimum

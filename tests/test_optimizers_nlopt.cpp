@@ -24,15 +24,17 @@ double sphere(const double* x) {
     return s;
 }
 
-opt::Problem problem(std::function<double(const double*)> fn, std::vector<std::vector<double>>* points = nullptr) {
+opt::Problem problem(std::function<double(const double*)> fn,
+                     std::vector<std::vector<double>>* points = nullptr) {
     opt::Problem p;
     p.lower = kLower;
     p.upper = kUpper;
     p.names = {"a", "b", "c"};
     p.objective = [fn = std::move(fn), points](std::span<const double> x, std::span<double> f) {
         for (std::size_t i = 0; i < f.size(); ++i) {
-            if (points) points->emplace_back(x.begin() + static_cast<std::ptrdiff_t>(i * kDim),
-                                             x.begin() + static_cast<std::ptrdiff_t>((i + 1) * kDim));
+            if (points)
+                points->emplace_back(x.begin() + static_cast<std::ptrdiff_t>(i * kDim),
+                                     x.begin() + static_cast<std::ptrdiff_t>((i + 1) * kDim));
             f[i] = fn(x.data() + i * kDim);
         }
     };
@@ -46,14 +48,24 @@ std::vector<std::string> listed_algorithms() {
     return out;
 }
 
-
 // The main families, local and global, and the two-stage form.
-const std::vector<std::string> kFamilies = {
-    "pso:paper",         "pso:clerc",        "pso:linear",          "nlopt:GN_DIRECT_L",
-    "nlopt:GN_DIRECT",   "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES",      "nlopt:GN_ESCH",
-    "nlopt:GN_MLSL_LDS", "nlopt:GN_MLSL_LDS+LN_SBPLX", "nlopt:LN_BOBYQA", "nlopt:LN_NELDERMEAD",
-    "nlopt:LN_SBPLX",    "nlopt:LN_COBYLA",  "nlopt:LN_NEWUOA_BOUND", "nlopt:LN_PRAXIS",
-    "pso:clerc>nlopt:LN_BOBYQA"};
+const std::vector<std::string> kFamilies = {"pso:paper",
+                                            "pso:clerc",
+                                            "pso:linear",
+                                            "nlopt:GN_DIRECT_L",
+                                            "nlopt:GN_DIRECT",
+                                            "nlopt:GN_CRS2_LM",
+                                            "nlopt:GN_ISRES",
+                                            "nlopt:GN_ESCH",
+                                            "nlopt:GN_MLSL_LDS",
+                                            "nlopt:GN_MLSL_LDS+LN_SBPLX",
+                                            "nlopt:LN_BOBYQA",
+                                            "nlopt:LN_NELDERMEAD",
+                                            "nlopt:LN_SBPLX",
+                                            "nlopt:LN_COBYLA",
+                                            "nlopt:LN_NEWUOA_BOUND",
+                                            "nlopt:LN_PRAXIS",
+                                            "pso:clerc>nlopt:LN_BOBYQA"};
 
 // ---------------------------------------------------------------------------------------------
 // OptNlopt
@@ -78,8 +90,11 @@ void expect_points_in_the_box(const std::string& algo, std::uint64_t seed) {
     o.budget.max_evals = 300;
     o.seed = seed;
     const auto r = opt::make_optimizer(algo)->minimize(
-        problem([](const double* x) { return (x[0] - 6) * (x[0] - 6) + (x[1] - 6) * (x[1] - 6) + (x[2] + 7) * (x[2] + 7); },
-                &points),
+        problem(
+            [](const double* x) {
+                return (x[0] - 6) * (x[0] - 6) + (x[1] - 6) * (x[1] - 6) + (x[2] + 7) * (x[2] + 7);
+            },
+            &points),
         o);
     ASSERT_FALSE(points.empty());
     for (std::size_t k = 0; k < points.size(); ++k)
@@ -88,7 +103,8 @@ void expect_points_in_the_box(const std::string& algo, std::uint64_t seed) {
             ASSERT_TRUE(points[k][j] >= kLower[j] && points[k][j] <= kUpper[j])
                 << "evaluation " << k + 1 << " component " << j << " = " << points[k][j];
         }
-    for (std::size_t j = 0; j < kDim; ++j) EXPECT_TRUE(r.best_x[j] >= kLower[j] && r.best_x[j] <= kUpper[j]);
+    for (std::size_t j = 0; j < kDim; ++j)
+        EXPECT_TRUE(r.best_x[j] >= kLower[j] && r.best_x[j] <= kUpper[j]);
 }
 
 bool uses_praxis(const std::string& algo) { return algo.find("LN_PRAXIS") != std::string::npos; }
@@ -96,8 +112,8 @@ bool uses_praxis(const std::string& algo) { return algo.find("LN_PRAXIS") != std
 TEST(OptNlopt, EveryAlgorithmStaysInTheBox) {
     // Found while writing these tests: nlopt:LN_NEWUOA (NLopt's unconstrained NEWUOA) was listed
     // and evaluated points outside the box, returning a best_x outside it. Fixed in
-    // nlopt_optimizer.cpp; OptRegistry.RejectsNloptMethodsThatCannotHonourTheContract checks the name.
-    // LN_PRAXIS is left out here: see OptNlopt.PraxisIsNeverGivenNanPoints.
+    // nlopt_optimizer.cpp; OptRegistry.RejectsNloptMethodsThatCannotHonourTheContract checks the
+    // name. LN_PRAXIS is left out here: see OptNlopt.PraxisIsNeverGivenNanPoints.
     std::vector<std::string> algos = listed_algorithms();
     algos.push_back("nlopt:GN_MLSL_LDS+LN_SBPLX");
     algos.push_back("nlopt:GN_MLSL+LN_COBYLA");
@@ -119,12 +135,13 @@ TEST(OptNlopt, PraxisIsNeverGivenNanPoints) {
     expect_points_in_the_box("nlopt:LN_PRAXIS", 7);
     expect_points_in_the_box("nlopt:GN_MLSL_LDS+LN_PRAXIS", 2);
     expect_points_in_the_box("nlopt:GN_MLSL+LN_PRAXIS", 9);
-    for (std::uint64_t seed = 1; seed <= 20; ++seed) expect_points_in_the_box("nlopt:LN_PRAXIS", seed);
+    for (std::uint64_t seed = 1; seed <= 20; ++seed)
+        expect_points_in_the_box("nlopt:LN_PRAXIS", seed);
 }
 
 TEST(OptNlopt, LocalMethodsStartAtTheBoxCentreOrAtX0) {
-    for (const std::string algo : {"nlopt:LN_BOBYQA", "nlopt:LN_NELDERMEAD", "nlopt:LN_SBPLX", "nlopt:LN_COBYLA",
-                                   "nlopt:LN_NEWUOA_BOUND", "nlopt:LN_PRAXIS"}) {
+    for (const std::string algo : {"nlopt:LN_BOBYQA", "nlopt:LN_NELDERMEAD", "nlopt:LN_SBPLX",
+                                   "nlopt:LN_COBYLA", "nlopt:LN_NEWUOA_BOUND", "nlopt:LN_PRAXIS"}) {
         SCOPED_TRACE(algo);
         std::vector<std::vector<double>> points;
         opt::Problem p = problem(sphere, &points);
@@ -150,19 +167,22 @@ TEST(OptNlopt, LocalMethodsStartAtTheBoxCentreOrAtX0) {
 }
 
 TEST(OptNlopt, OneHistoryRowPerEvaluation) {
-    for (const std::string algo : {"nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_MLSL_LDS", "nlopt:GN_ISRES"}) {
+    for (const std::string algo :
+         {"nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_MLSL_LDS", "nlopt:GN_ISRES"}) {
         SCOPED_TRACE(algo);
         opt::RunOptions o;
         o.budget.max_evals = 500;
         const auto r = opt::make_optimizer(algo)->minimize(problem(sphere), o);
         ASSERT_EQ(r.history.size(), r.evaluations);
-        for (std::size_t k = 0; k < r.history.size(); ++k) EXPECT_EQ(r.history[k].evaluations, k + 1);
+        for (std::size_t k = 0; k < r.history.size(); ++k)
+            EXPECT_EQ(r.history[k].evaluations, k + 1);
     }
 }
 
 TEST(OptNlopt, MlslTakesALocalMethod) {
     EXPECT_EQ(opt::make_optimizer("nlopt:GN_MLSL_LDS")->name(), "nlopt:GN_MLSL_LDS+LN_BOBYQA");
-    EXPECT_EQ(opt::make_optimizer("nlopt:GN_MLSL_LDS+LN_SBPLX")->name(), "nlopt:GN_MLSL_LDS+LN_SBPLX");
+    EXPECT_EQ(opt::make_optimizer("nlopt:GN_MLSL_LDS+LN_SBPLX")->name(),
+              "nlopt:GN_MLSL_LDS+LN_SBPLX");
     EXPECT_EQ(opt::make_optimizer("nlopt:GN_MLSL+LN_COBYLA")->name(), "nlopt:GN_MLSL+LN_COBYLA");
     EXPECT_THROW(opt::make_optimizer("nlopt:GN_MLSL_LDS+LD_MMA"), opt::AlgorithmError);
     EXPECT_THROW(opt::make_optimizer("nlopt:GN_MLSL_LDS+GN_DIRECT"), opt::AlgorithmError);
@@ -213,7 +233,8 @@ TEST(OptErrors, ObjectiveExceptionPropagatesWithItsTypeAndMessage) {
                 opt::make_optimizer(algo)->minimize(p, o);
                 ADD_FAILURE() << "no exception";
             } catch (const ObjectiveFailure& e) {
-                EXPECT_EQ(std::string(e.what()), "cost engine failed at point " + std::to_string(k));
+                EXPECT_EQ(std::string(e.what()),
+                          "cost engine failed at point " + std::to_string(k));
             } catch (const std::exception& e) {
                 ADD_FAILURE() << "wrong exception type, what(): " << e.what();
             }
@@ -224,7 +245,8 @@ TEST(OptErrors, ObjectiveExceptionPropagatesWithItsTypeAndMessage) {
 }
 
 TEST(OptErrors, NonStandardExceptionPropagates) {
-    for (const std::string algo : {"pso:clerc", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_MLSL_LDS"}) {
+    for (const std::string algo :
+         {"pso:clerc", "nlopt:LN_BOBYQA", "nlopt:GN_DIRECT_L", "nlopt:GN_MLSL_LDS"}) {
         SCOPED_TRACE(algo);
         int calls = 0;
         opt::Problem p = problem(sphere);
@@ -263,14 +285,16 @@ TEST(OptErrors, NonFiniteValuesNeverBecomeBest) {
         std::uint64_t budget;
         double tol;
     };
-    for (const Case& c : {Case{"pso:clerc", 3000, 1e-2}, Case{"pso:paper", 3000, 0.5}, Case{"pso:linear", 3000, 1e-2},
-                          Case{"nlopt:GN_DIRECT_L", 3000, 1e-3}, Case{"nlopt:GN_DIRECT", 3000, 1e-3},
-                          Case{"nlopt:GN_CRS2_LM", 3000, 1e-3}, Case{"nlopt:GN_ISRES", 10000, 0.05},
-                          Case{"nlopt:GN_ESCH", 10000, 0.2}, Case{"nlopt:GN_MLSL_LDS", 3000, 1e-3},
-                          Case{"nlopt:GN_MLSL_LDS+LN_SBPLX", 3000, 1e-3}, Case{"nlopt:LN_BOBYQA", 3000, 1e-3},
-                          Case{"nlopt:LN_NELDERMEAD", 3000, 1e-3}, Case{"nlopt:LN_SBPLX", 3000, 1e-3},
-                          Case{"nlopt:LN_COBYLA", 3000, 1e-3}, Case{"nlopt:LN_NEWUOA_BOUND", 600, 1e-3},
-                          Case{"nlopt:LN_PRAXIS", 3000, 1e-3}, Case{"pso:clerc>nlopt:LN_BOBYQA", 3000, 1e-6}}) {
+    for (const Case& c :
+         {Case{"pso:clerc", 3000, 1e-2}, Case{"pso:paper", 3000, 0.5},
+          Case{"pso:linear", 3000, 1e-2}, Case{"nlopt:GN_DIRECT_L", 3000, 1e-3},
+          Case{"nlopt:GN_DIRECT", 3000, 1e-3}, Case{"nlopt:GN_CRS2_LM", 3000, 1e-3},
+          Case{"nlopt:GN_ISRES", 10000, 0.05}, Case{"nlopt:GN_ESCH", 10000, 0.2},
+          Case{"nlopt:GN_MLSL_LDS", 3000, 1e-3}, Case{"nlopt:GN_MLSL_LDS+LN_SBPLX", 3000, 1e-3},
+          Case{"nlopt:LN_BOBYQA", 3000, 1e-3}, Case{"nlopt:LN_NELDERMEAD", 3000, 1e-3},
+          Case{"nlopt:LN_SBPLX", 3000, 1e-3}, Case{"nlopt:LN_COBYLA", 3000, 1e-3},
+          Case{"nlopt:LN_NEWUOA_BOUND", 600, 1e-3}, Case{"nlopt:LN_PRAXIS", 3000, 1e-3},
+          Case{"pso:clerc>nlopt:LN_BOBYQA", 3000, 1e-6}}) {
         SCOPED_TRACE(c.algo);
         std::vector<std::vector<double>> points;
         opt::RunOptions o;
@@ -279,8 +303,10 @@ TEST(OptErrors, NonFiniteValuesNeverBecomeBest) {
         const auto r = opt::make_optimizer(c.algo)->minimize(problem(fn, &points), o);
         EXPECT_TRUE(std::isfinite(r.best_cost));
         EXPECT_GE(r.best_cost, 0.0);
-        for (std::size_t j = 0; j < kDim; ++j) EXPECT_NEAR(r.best_x[j], kOpt[j], c.tol) << "component " << j;
-        for (const auto& row : r.history) ASSERT_TRUE(std::isfinite(row.best_cost) && row.best_cost >= 0);
+        for (std::size_t j = 0; j < kDim; ++j)
+            EXPECT_NEAR(r.best_x[j], kOpt[j], c.tol) << "component " << j;
+        for (const auto& row : r.history)
+            ASSERT_TRUE(std::isfinite(row.best_cost) && row.best_cost >= 0);
         // the region was actually visited, so the substitution was exercised
         std::size_t non_finite = 0;
         for (const auto& pt : points) non_finite += !std::isfinite(fn(pt.data()));
@@ -297,7 +323,8 @@ TEST(OptErrors, NonFiniteValuesAreReplacedByTheProblemsValue) {
         SCOPED_TRACE(algo);
         int k = 0;
         opt::Problem p = problem([&](const double*) {
-            const double v[] = {std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::infinity(),
+            const double v[] = {std::numeric_limits<double>::quiet_NaN(),
+                                -std::numeric_limits<double>::infinity(),
                                 std::numeric_limits<double>::infinity()};
             return v[k++ % 3];
         });
@@ -318,9 +345,11 @@ TEST(OptErrors, NonFiniteValueSubstitutionIsSeenByTheAlgorithm) {
     // Values beyond 4 in the first component are NaN, replaced by 0.5 which is better than
     // anything finite elsewhere (≥ 1): the substituted value, not NaN, drives the search, so
     // the best point lies in the NaN region with best_cost exactly 0.5.
-    for (const std::string algo : {"pso:clerc", "nlopt:GN_DIRECT_L", "nlopt:LN_BOBYQA", "nlopt:GN_CRS2_LM"}) {
+    for (const std::string algo :
+         {"pso:clerc", "nlopt:GN_DIRECT_L", "nlopt:LN_BOBYQA", "nlopt:GN_CRS2_LM"}) {
         SCOPED_TRACE(algo);
-        opt::Problem p = problem([](const double* x) { return x[0] > 4 ? std::nan("") : 1.0 + sphere(x); });
+        opt::Problem p =
+            problem([](const double* x) { return x[0] > 4 ? std::nan("") : 1.0 + sphere(x); });
         p.non_finite_value = 0.5;
         opt::RunOptions o;
         o.budget.max_evals = 2000;

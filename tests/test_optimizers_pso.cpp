@@ -42,7 +42,8 @@ Recording record(const opt::Optimizer& optimizer, const Point& c, opt::RunOption
         Batch b;
         std::vector<double> v;
         for (std::size_t i = 0; i < f.size(); ++i) {
-            Point pt(x.begin() + static_cast<std::ptrdiff_t>(i * kDim), x.begin() + static_cast<std::ptrdiff_t>((i + 1) * kDim));
+            Point pt(x.begin() + static_cast<std::ptrdiff_t>(i * kDim),
+                     x.begin() + static_cast<std::ptrdiff_t>((i + 1) * kDim));
             double s = 0;
             for (std::size_t j = 0; j < kDim; ++j) s += (pt[j] - c[j]) * (pt[j] - c[j]);
             f[i] = s;
@@ -62,8 +63,9 @@ opt::Pso pso_with(const std::string& preset, auto&& tweak) {
     return opt::Pso(o);
 }
 
-const Point kInside = {0.2, 17.0, -60.0};    // optimum inside the box
-const Point kOutside = {5.0, 25.0, -120.0};  // optimum outside: the box's best point is the corner (3, 20, -100)
+const Point kInside = {0.2, 17.0, -60.0};  // optimum inside the box
+const Point kOutside = {
+    5.0, 25.0, -120.0};  // optimum outside: the box's best point is the corner (3, 20, -100)
 
 // ---------------------------------------------------------------------------------------------
 // Presets
@@ -100,8 +102,11 @@ TEST(OptPso, ClercAndLinearPresets) {
 }
 
 TEST(OptPso, RegistryBuildsThePresetsAndAppliesSettings) {
-    for (const auto& [name, preset] : std::vector<std::pair<std::string, std::string>>{
-             {"pso", "paper"}, {"pso:paper", "paper"}, {"pso:clerc", "clerc"}, {"pso:linear", "linear"}}) {
+    for (const auto& [name, preset] :
+         std::vector<std::pair<std::string, std::string>>{{"pso", "paper"},
+                                                          {"pso:paper", "paper"},
+                                                          {"pso:clerc", "clerc"},
+                                                          {"pso:linear", "linear"}}) {
         const auto o = opt::make_optimizer(name);
         const auto* pso = dynamic_cast<const opt::Pso*>(o.get());
         ASSERT_NE(pso, nullptr) << name;
@@ -134,8 +139,10 @@ TEST(OptPso, RegistryBuildsThePresetsAndAppliesSettings) {
         EXPECT_EQ(b.result.evaluations, 120u);
         EXPECT_EQ(b.result.stop_reason, opt::StopReason::converged);
     }
-    EXPECT_THROW(opt::make_optimizer("pso", {.swarm = 0, .iterations = std::nullopt}), opt::AlgorithmError);
-    EXPECT_THROW(opt::make_optimizer("pso", {.swarm = std::nullopt, .iterations = 0}), opt::AlgorithmError);
+    EXPECT_THROW(opt::make_optimizer("pso", {.swarm = 0, .iterations = std::nullopt}),
+                 opt::AlgorithmError);
+    EXPECT_THROW(opt::make_optimizer("pso", {.swarm = std::nullopt, .iterations = 0}),
+                 opt::AlgorithmError);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -159,14 +166,16 @@ TEST(OptPso, PositionsStayInTheBoxAndStepsRespectTheVelocityClamp) {
                         // particle i is row i of every batch: its step is its velocity (or less,
                         // when the bound stopped it)
                         const double step = std::abs(x - r.batches[t - 1][i][j]);
-                        ASSERT_LE(step, 0.2 * width(j) * (1 + 1e-12)) << "batch " << t << " particle " << i;
+                        ASSERT_LE(step, 0.2 * width(j) * (1 + 1e-12))
+                            << "batch " << t << " particle " << i;
                         max_step[j] = std::max(max_step[j], step);
                     }
                 }
             }
             // With w = 1.4 the clamp is reached all the time: it is what keeps the swarm together.
             if (algo == "pso:paper") {
-                for (std::size_t j = 0; j < kDim; ++j) EXPECT_GT(max_step[j], 0.99 * 0.2 * width(j)) << "component " << j;
+                for (std::size_t j = 0; j < kDim; ++j)
+                    EXPECT_GT(max_step[j], 0.99 * 0.2 * width(j)) << "component " << j;
             }
         }
     }
@@ -191,7 +200,8 @@ TEST(OptPso, InertiaOnlyMotionIsClampedToVmax) {
             for (std::size_t t = 1; t < r.batches.size(); ++t) {
                 const double x = r.batches[t][i][j], prev = r.batches[t - 1][i][j];
                 if (on_bound) {
-                    ASSERT_EQ(x, prev) << "left the bound: particle " << i << " component " << j << " batch " << t;
+                    ASSERT_EQ(x, prev)
+                        << "left the bound: particle " << i << " component " << j << " batch " << t;
                     ++parked;
                     continue;
                 }
@@ -202,10 +212,12 @@ TEST(OptPso, InertiaOnlyMotionIsClampedToVmax) {
                 if (t < 2) continue;
                 const double d = x - prev, d_prev = prev - r.batches[t - 2][i][j];
                 if (std::abs(1.4 * d_prev) <= vmax - tol) {
-                    EXPECT_NEAR(d, 1.4 * d_prev, tol) << "particle " << i << " component " << j << " batch " << t;
+                    EXPECT_NEAR(d, 1.4 * d_prev, tol)
+                        << "particle " << i << " component " << j << " batch " << t;
                     ++grew;
                 } else if (std::abs(1.4 * d_prev) >= vmax + tol) {
-                    EXPECT_NEAR(std::abs(d), vmax, tol) << "particle " << i << " component " << j << " batch " << t;
+                    EXPECT_NEAR(std::abs(d), vmax, tol)
+                        << "particle " << i << " component " << j << " batch " << t;
                     EXPECT_EQ(d > 0, d_prev > 0);
                     ++clamped;
                 }
@@ -229,13 +241,15 @@ TEST(OptPso, ParticlePushedOutStaysExactlyOnTheBound) {
         const Recording r = record(*opt::make_optimizer(algo), kOutside);
         EXPECT_EQ(r.result.best_x, corner);
         double expected = 0;
-        for (std::size_t j = 0; j < kDim; ++j) expected += (corner[j] - kOutside[j]) * (corner[j] - kOutside[j]);
+        for (std::size_t j = 0; j < kDim; ++j)
+            expected += (corner[j] - kOutside[j]) * (corner[j] - kOutside[j]);
         EXPECT_EQ(r.result.best_cost, expected);
         // In the second half of the run most components sit exactly on the upper bound.
         std::size_t on = 0, total = 0;
         for (std::size_t t = 50; t < r.batches.size(); ++t)
             for (const auto& pt : r.batches[t])
-                for (std::size_t j = 0; j < kDim; ++j, ++total) on += pt[j] == kUpper[j] || pt[j] == kLower[j];
+                for (std::size_t j = 0; j < kDim; ++j, ++total)
+                    on += pt[j] == kUpper[j] || pt[j] == kLower[j];
         EXPECT_GT(static_cast<double>(on), 0.3 * static_cast<double>(total));
     }
 }
@@ -269,14 +283,15 @@ TEST(OptPso, VelocityComponentIsZeroedOnTheBound) {
                     if (first) continue;
                     const double x = r.batches[t][i][j], next = r.batches[t + 1][i][j];
                     const double margin = 1e-6 * width(j), vmax = 0.2 * width(j);
-                    if (!(std::abs(x - r.batches[t - 1][i][j]) < vmax * (1 - 1e-9))) continue;  // not stopped by the bound
+                    if (!(std::abs(x - r.batches[t - 1][i][j]) < vmax * (1 - 1e-9)))
+                        continue;  // not stopped by the bound
                     if (x == kUpper[j] && gbest[j] < kUpper[j] - margin) {
-                        EXPECT_LT(next, kUpper[j]) << "stuck on the upper bound: batch " << t << " particle " << i
-                                                   << " component " << j;
+                        EXPECT_LT(next, kUpper[j]) << "stuck on the upper bound: batch " << t
+                                                   << " particle " << i << " component " << j;
                         ++checked;
                     } else if (x == kLower[j] && gbest[j] > kLower[j] + margin) {
-                        EXPECT_GT(next, kLower[j]) << "stuck on the lower bound: batch " << t << " particle " << i
-                                                   << " component " << j;
+                        EXPECT_GT(next, kLower[j]) << "stuck on the lower bound: batch " << t
+                                                   << " particle " << i << " component " << j;
                         ++checked;
                     }
                 }
@@ -318,7 +333,8 @@ TEST(OptPso, InitialPositionsAreUniformInTheBox) {
         EXPECT_NEAR(var, 1.0 / 12, 0.1 / 12);
         EXPECT_LT(mn, 0.005);
         EXPECT_GT(mx, 0.995);
-        for (std::size_t q = 0; q < 4; ++q) EXPECT_NEAR(static_cast<double>(quarter[q]) / n, 0.25, 0.04) << "quarter " << q;
+        for (std::size_t q = 0; q < 4; ++q)
+            EXPECT_NEAR(static_cast<double>(quarter[q]) / n, 0.25, 0.04) << "quarter " << q;
     }
 }
 
@@ -362,7 +378,8 @@ TEST(OptPso, InitialVelocitiesAreUniformWithinVmax) {
 
 TEST(OptPso, LinearInertiaFallsFrom09To04) {
     // c1 = c2 = 0: v_t = w_t·v_{t−1}; with 6 iterations there are 5 updates, w = 0.9, 0.775,
-    // 0.65, 0.525, 0.4. Steps shrink, so the clamp never acts; particles touching a bound are left out.
+    // 0.65, 0.525, 0.4. Steps shrink, so the clamp never acts; particles touching a bound are left
+    // out.
     const opt::Pso pso = pso_with("linear", [](opt::PsoOptions& o) {
         o.c1 = o.c2 = 0.0;
         o.swarm = 300;
@@ -375,17 +392,19 @@ TEST(OptPso, LinearInertiaFallsFrom09To04) {
     for (std::size_t i = 0; i < 300; ++i) {
         bool touched = false;
         for (const auto& b : r.batches)
-            for (std::size_t j = 0; j < kDim; ++j) touched |= b[i][j] == kLower[j] || b[i][j] == kUpper[j];
+            for (std::size_t j = 0; j < kDim; ++j)
+                touched |= b[i][j] == kLower[j] || b[i][j] == kUpper[j];
         if (touched) continue;
         ++used;
         for (std::size_t j = 0; j < kDim; ++j) {
             const double d1 = r.batches[1][i][j] - r.batches[0][i][j];
             EXPECT_LE(std::abs(d1), 0.9 * 0.2 * width(j) * (1 + 1e-12));  // 0.9·v0, |v0| ≤ vmax
-            if (std::abs(d1) < 1e-3 * width(j)) continue;                  // too small for a ratio
+            if (std::abs(d1) < 1e-3 * width(j)) continue;                 // too small for a ratio
             for (std::size_t t = 2; t < 6; ++t) {
                 const double d = r.batches[t][i][j] - r.batches[t - 1][i][j];
                 const double d_prev = r.batches[t - 1][i][j] - r.batches[t - 2][i][j];
-                EXPECT_NEAR(d / d_prev, w[t - 1], 1e-6) << "particle " << i << " component " << j << " update " << t;
+                EXPECT_NEAR(d / d_prev, w[t - 1], 1e-6)
+                    << "particle " << i << " component " << j << " update " << t;
             }
         }
     }

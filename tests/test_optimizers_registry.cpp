@@ -38,8 +38,9 @@ opt::Problem problem(Recorded* rec = nullptr, std::vector<std::string> names = {
     p.objective = [rec](std::span<const double> x, std::span<double> f) {
         for (std::size_t i = 0; i < f.size(); ++i) {
             f[i] = sphere(x.data() + i * kDim);
-            if (rec) rec->points.emplace_back(x.begin() + static_cast<std::ptrdiff_t>(i * kDim),
-                                              x.begin() + static_cast<std::ptrdiff_t>((i + 1) * kDim));
+            if (rec)
+                rec->points.emplace_back(x.begin() + static_cast<std::ptrdiff_t>(i * kDim),
+                                         x.begin() + static_cast<std::ptrdiff_t>((i + 1) * kDim));
         }
         if (rec) rec->batches.push_back(f.size());
     };
@@ -50,17 +51,34 @@ opt::Problem problem(Recorded* rec = nullptr, std::vector<std::string> names = {
 // OptRegistry
 
 TEST(OptRegistry, RejectsUnknownNames) {
-    for (const std::string bad :
-         {"foo", "", "pso:bar", "pso:", "pso:paper:x", "nlopt:LD_MMA", "nlopt:LD_LBFGS", "nlopt:GD_STOGO", "nlopt:",
-          "nlopt:NOSUCH", "nlopt:LN_AUGLAG", "nlopt:AUGLAG", "nlopt:G_MLSL_LDS", "nlopt:GN_DIRECT+LN_SBPLX",
-          "nlopt:LN_BOBYQA+LN_SBPLX", "nlopt:GN_MLSL_LDS+LD_MMA", "pso:paper>", ">nlopt:LN_BOBYQA",
-          "pso:clerc>nlopt:LN_BOBYQA>pso:paper", "pso:clerc>foo", "foo>pso:clerc"}) {
+    for (const std::string bad : {"foo",
+                                  "",
+                                  "pso:bar",
+                                  "pso:",
+                                  "pso:paper:x",
+                                  "nlopt:LD_MMA",
+                                  "nlopt:LD_LBFGS",
+                                  "nlopt:GD_STOGO",
+                                  "nlopt:",
+                                  "nlopt:NOSUCH",
+                                  "nlopt:LN_AUGLAG",
+                                  "nlopt:AUGLAG",
+                                  "nlopt:G_MLSL_LDS",
+                                  "nlopt:GN_DIRECT+LN_SBPLX",
+                                  "nlopt:LN_BOBYQA+LN_SBPLX",
+                                  "nlopt:GN_MLSL_LDS+LD_MMA",
+                                  "pso:paper>",
+                                  ">nlopt:LN_BOBYQA",
+                                  "pso:clerc>nlopt:LN_BOBYQA>pso:paper",
+                                  "pso:clerc>foo",
+                                  "foo>pso:clerc"}) {
         EXPECT_THROW(opt::make_optimizer(bad), opt::AlgorithmError) << "'" << bad << "'";
     }
 }
 
 TEST(OptRegistry, RejectsNloptMethodsThatCannotHonourTheContract) {
-    // LN_NEWUOA ignores the box; GN_AGS is not usable in this NLopt build (see test_optimizers_nlopt.cpp).
+    // LN_NEWUOA ignores the box; GN_AGS is not usable in this NLopt build (see
+    // test_optimizers_nlopt.cpp).
     for (const std::string bad : {"nlopt:LN_NEWUOA", "nlopt:GN_AGS", "nlopt:GN_MLSL_LDS+LN_NEWUOA",
                                   "pso:clerc>nlopt:LN_NEWUOA"})
         EXPECT_THROW(opt::make_optimizer(bad), opt::AlgorithmError) << bad;
@@ -111,14 +129,16 @@ TEST(OptRegistry, ListContainsTheRequiredAlgorithms) {
         EXPECT_EQ(a.name.find("nlopt:GD_"), std::string::npos) << "gradient-based: " << a.name;
         EXPECT_EQ(a.name.find("AUGLAG"), std::string::npos) << a.name;
     }
-    for (const std::string n : {"pso", "pso:paper", "pso:clerc", "pso:linear", "nlopt:GN_DIRECT_L", "nlopt:GN_DIRECT",
-                                "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES", "nlopt:GN_ESCH", "nlopt:GN_MLSL_LDS",
-                                "nlopt:LN_BOBYQA", "nlopt:LN_NELDERMEAD", "nlopt:LN_SBPLX", "nlopt:LN_COBYLA",
-                                "nlopt:LN_NEWUOA_BOUND", "nlopt:LN_PRAXIS"})
+    for (const std::string n :
+         {"pso", "pso:paper", "pso:clerc", "pso:linear", "nlopt:GN_DIRECT_L", "nlopt:GN_DIRECT",
+          "nlopt:GN_CRS2_LM", "nlopt:GN_ISRES", "nlopt:GN_ESCH", "nlopt:GN_MLSL_LDS",
+          "nlopt:LN_BOBYQA", "nlopt:LN_NELDERMEAD", "nlopt:LN_SBPLX", "nlopt:LN_COBYLA",
+          "nlopt:LN_NEWUOA_BOUND", "nlopt:LN_PRAXIS"})
         EXPECT_TRUE(names.count(n)) << "not listed: " << n;
     // "+LN_SBPLX" and "A>B" are forms, not list entries: the list says so in the MLSL summary and
     // in its two-stage line.
-    const auto mlsl = std::find_if(list.begin(), list.end(), [](const auto& a) { return a.name == "nlopt:GN_MLSL_LDS"; });
+    const auto mlsl = std::find_if(list.begin(), list.end(),
+                                   [](const auto& a) { return a.name == "nlopt:GN_MLSL_LDS"; });
     ASSERT_NE(mlsl, list.end());
     EXPECT_NE(mlsl->summary.find("+LN_"), std::string::npos);
     // every listed name (except the two-stage pattern) builds and names itself back
@@ -243,7 +263,8 @@ TEST(OptHistory, CsvHasTheSpecColumnsAndOneLinePerRow) {
             EXPECT_NEAR(std::strtod(fields[2].c_str(), nullptr), row.wall_time_s, 1e-6);
             // costs and gains round-trip exactly
             EXPECT_EQ(std::strtod(fields[3].c_str(), nullptr), row.best_cost);
-            for (std::size_t j = 0; j < kDim; ++j) EXPECT_EQ(std::strtod(fields[4 + j].c_str(), nullptr), row.best_x[j]);
+            for (std::size_t j = 0; j < kDim; ++j)
+                EXPECT_EQ(std::strtod(fields[4 + j].c_str(), nullptr), row.best_x[j]);
         }
     }
 }
@@ -260,18 +281,21 @@ TEST(OptHistory, CsvHeaderNamesTheGainsEvenWithoutRows) {
 }
 
 TEST(OptHistory, JsonParsesWithTheSameRows) {
-    for (const std::string algo : {"pso:linear", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
+    for (const std::string algo :
+         {"pso:linear", "nlopt:GN_DIRECT_L", "pso:clerc>nlopt:LN_BOBYQA"}) {
         SCOPED_TRACE(algo);
         const auto r = sample_result(algo, 200);
         const auto j = nlohmann::json::parse(opt::history_json(r));
         EXPECT_EQ(j.at("algorithm").get<std::string>(), r.algorithm);
         EXPECT_EQ(j.at("columns").get<std::vector<std::string>>(),
-                  (std::vector<std::string>{"iteration", "evaluations", "wall_time_s", "best_cost", "kp", "ki", "kd"}));
+                  (std::vector<std::string>{"iteration", "evaluations", "wall_time_s", "best_cost",
+                                            "kp", "ki", "kd"}));
         const auto& rows = j.at("rows");
         ASSERT_EQ(rows.size(), r.history.size());
         const std::string csv = opt::history_csv(r);
-        const auto csv_lines = split(csv.substr(0, csv.size() - 1), '\n');  // without the final newline
-        EXPECT_EQ(csv_lines.size() - 1, rows.size());  // the same number of rows as the CSV
+        const auto csv_lines =
+            split(csv.substr(0, csv.size() - 1), '\n');  // without the final newline
+        EXPECT_EQ(csv_lines.size() - 1, rows.size());    // the same number of rows as the CSV
         for (std::size_t k = 0; k < rows.size(); ++k) {
             const auto& row = r.history[k];
             ASSERT_EQ(rows[k].size(), 4 + kDim);
@@ -279,7 +303,8 @@ TEST(OptHistory, JsonParsesWithTheSameRows) {
             EXPECT_EQ(rows[k][1].get<std::uint64_t>(), row.evaluations);
             EXPECT_EQ(rows[k][2].get<double>(), row.wall_time_s);
             EXPECT_EQ(rows[k][3].get<double>(), row.best_cost);
-            for (std::size_t c = 0; c < kDim; ++c) EXPECT_EQ(rows[k][4 + c].get<double>(), row.best_x[c]);
+            for (std::size_t c = 0; c < kDim; ++c)
+                EXPECT_EQ(rows[k][4 + c].get<double>(), row.best_x[c]);
         }
     }
 }

@@ -44,7 +44,7 @@ Scenario parse(const Json& j) { return parse_scenario(j.dump(), kSrc); }
 // Expects parse_scenario(text) to throw an InputError whose field() is exactly `field` and whose
 // what() starts with the source, contains the field and every fragment.
 ::testing::AssertionResult RejectsText(const std::string& text, const std::string& field,
-                                   std::initializer_list<std::string> fragments = {}) {
+                                       std::initializer_list<std::string> fragments = {}) {
     try {
         parse_scenario(text, kSrc);
         return ::testing::AssertionFailure() << "accepted: " << text;
@@ -53,12 +53,14 @@ Scenario parse(const Json& j) { return parse_scenario(j.dump(), kSrc); }
         if (e.source() != kSrc)
             return ::testing::AssertionFailure() << "source '" << e.source() << "' in: " << what;
         if (what.rfind(kSrc + ": ", 0) != 0)
-            return ::testing::AssertionFailure() << "what() does not start with the source: " << what;
+            return ::testing::AssertionFailure()
+                   << "what() does not start with the source: " << what;
         if (e.field() != field)
             return ::testing::AssertionFailure()
                    << "field '" << e.field() << "', expected '" << field << "' in: " << what;
         if (what.find(field) == std::string::npos)
-            return ::testing::AssertionFailure() << "what() does not name " << field << ": " << what;
+            return ::testing::AssertionFailure()
+                   << "what() does not name " << field << ": " << what;
         if (e.problem().empty()) return ::testing::AssertionFailure() << "empty problem: " << what;
         for (const auto& f : fragments)
             if (what.find(f) == std::string::npos)
@@ -110,7 +112,8 @@ void expect_cost_itae_only(const Scenario& s) {
 struct TempDir {
     std::string path;
     TempDir() {
-        std::string pattern = (std::filesystem::temp_directory_path() / "scenario-test-XXXXXX").string();
+        std::string pattern =
+            (std::filesystem::temp_directory_path() / "scenario-test-XXXXXX").string();
         if (!::mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
         path = pattern;
     }
@@ -352,7 +355,8 @@ TEST(ScenarioDefaults, SineReferenceOffsetDefaultsToZero) {
 }
 
 TEST(ScenarioDefaults, HorizonMultipleOfDtWithinRounding) {
-    // 0.3/0.1 = 2.9999999999999996 in doubles: N = 3 and |3·0.1 − 0.3| ≈ 5.6e-17 is within tolerance.
+    // 0.3/0.1 = 2.9999999999999996 in doubles: N = 3 and |3·0.1 − 0.3| ≈ 5.6e-17 is within
+    // tolerance.
     Json j = minimal();
     j["horizon"] = 0.3;
     j["dt"] = 0.1;
@@ -366,7 +370,8 @@ TEST(ScenarioDefaults, HorizonMultipleOfDtWithinRounding) {
 }
 
 TEST(ScenarioDefaults, SameKeyInDifferentObjectsIsNotADuplicate) {
-    const std::string text = R"({"name":"t","reference":{"kind":"step","value":1},"horizon":1,"dt":0.01,
+    const std::string text =
+        R"({"name":"t","reference":{"kind":"step","value":1},"horizon":1,"dt":0.01,
         "disturbance":[{"kind":"step","start":0.1,"value":1},{"kind":"step","start":0.2,"value":2}],
         "plant":{"J":0.01},"plant_variants":[{"J":0.9},{"J":1.1}]})";
     const Scenario s = parse_scenario(text, kSrc);
@@ -418,11 +423,13 @@ TEST(ScenarioUnknownKeys, InsideInitial) {
 
 TEST(ScenarioUnknownKeys, InsideDisturbanceItem) {
     Json j = minimal();
-    j["disturbance"] = Json::array({Json{{"kind", "step"}, {"start", 0.5}, {"value", 0.1}},
-                                    Json{{"kind", "sine"}, {"amplitude", 0.1}, {"frequency", 1}, {"phase", 0}}});
+    j["disturbance"] =
+        Json::array({Json{{"kind", "step"}, {"start", 0.5}, {"value", 0.1}},
+                     Json{{"kind", "sine"}, {"amplitude", 0.1}, {"frequency", 1}, {"phase", 0}}});
     EXPECT_TRUE(Rejects(j, "disturbance[1].phase", {"unknown key"}));
     // "value" belongs to a step disturbance, not a sine one.
-    j["disturbance"] = Json::array({Json{{"kind", "sine"}, {"amplitude", 0.1}, {"frequency", 1}, {"value", 0}}});
+    j["disturbance"] =
+        Json::array({Json{{"kind", "sine"}, {"amplitude", 0.1}, {"frequency", 1}, {"value", 0}}});
     EXPECT_TRUE(Rejects(j, "disturbance[0].value", {"unknown key"}));
 }
 
@@ -766,7 +773,8 @@ TEST(ScenarioRanges, CostSettlingTimeRejected) {
 
 TEST(ScenarioRanges, CostOvershootWithSineReferenceRejected) {
     Json j = minimal();
-    j["reference"] = Json{{"kind", "sine"}, {"offset", 0.5}, {"amplitude", 0.2}, {"frequency", 0.5}};
+    j["reference"] =
+        Json{{"kind", "sine"}, {"offset", 0.5}, {"amplitude", 0.2}, {"frequency", 0.5}};
     j["cost"] = Json{{"itae", 1}, {"overshoot_pct", 0.01}};
     EXPECT_TRUE(Rejects(j, "cost.overshoot_pct", {"step"}));
 }
@@ -827,8 +835,8 @@ TEST(ScenarioJson, InvalidJsonTrailingCommaLine) {
 
 TEST(ScenarioJson, InvalidJsonMessageKeepsTheReason) {
     // BUG: core/scenario.cpp:203-209 strips nlohmann's prefix up to the *second* ": " whenever the
-    // message contains "last read: ", so "syntax error while parsing value - invalid literal" is lost
-    // and what() reads only "t.json: line 3, column 12: invalid JSON: '<last token>'".
+    // message contains "last read: ", so "syntax error while parsing value - invalid literal" is
+    // lost and what() reads only "t.json: line 3, column 12: invalid JSON: '<last token>'".
     const std::string text = "{\n  \"name\": \"x\",\n  \"dt\": tru\n}\n";
     EXPECT_TRUE(RejectsText(text, "line 3, column 12", {"invalid JSON", "invalid literal"}));
 }
@@ -872,10 +880,11 @@ TEST(ScenarioJson, TrailingGarbageAfterObject) {
 TEST(ScenarioJson, NumberOverflowIsAnInputError) {
     // BUG: core/scenario.cpp:185-190 catches only nlohmann's parse_error. A number that overflows a
     // double ("dt": 1e400) makes nlohmann throw out_of_range.406, which escapes parse_scenario as a
-    // plain std::exception: simulate/tuner exit 1 ("failure: [json.exception.out_of_range.406] number
-    // overflow parsing '1e400'") without naming the file or the line, instead of exit 2.
+    // plain std::exception: simulate/tuner exit 1 ("failure: [json.exception.out_of_range.406]
+    // number overflow parsing '1e400'") without naming the file or the line, instead of exit 2.
     const std::string text =
-        "{\"name\":\"t\",\"reference\":{\"kind\":\"step\",\"value\":1},\n\"horizon\":1,\n\"dt\":1e400}";
+        "{\"name\":\"t\",\"reference\":{\"kind\":\"step\",\"value\":1},\n\"horizon\":1,\n\"dt\":"
+        "1e400}";
     try {
         parse_scenario(text, kSrc);
         FAIL() << "1e400 accepted";
@@ -926,8 +935,9 @@ TEST(ScenarioFiles, DirectoryAsFile) {
 TEST(ScenarioFiles, FieldErrorsNameTheFilePath) {
     const TempDir dir;
     Json j = minimal();
-    j["disturbance"] = Json::array({Json{{"kind", "step"}, {"start", 1}, {"value", 0.1}},
-                                    Json{{"kind", "sine"}, {"amplitude", 0.02}, {"frequency", -2}}});
+    j["disturbance"] =
+        Json::array({Json{{"kind", "step"}, {"start", 1}, {"value", 0.1}},
+                     Json{{"kind", "sine"}, {"amplitude", 0.02}, {"frequency", -2}}});
     const std::string path = dir.write("s.json", j.dump(2));
     try {
         load_scenario(path);
@@ -935,7 +945,8 @@ TEST(ScenarioFiles, FieldErrorsNameTheFilePath) {
     } catch (const InputError& e) {
         EXPECT_EQ(e.source(), path);
         EXPECT_EQ(e.field(), "disturbance[1].frequency");
-        EXPECT_EQ(std::string(e.what()).rfind(path + ": disturbance[1].frequency: ", 0), 0u) << e.what();
+        EXPECT_EQ(std::string(e.what()).rfind(path + ": disturbance[1].frequency: ", 0), 0u)
+            << e.what();
     }
 }
 

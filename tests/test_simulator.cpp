@@ -41,7 +41,9 @@ std::vector<TrajectorySample> uncontrolled(double dt, SimulationMode mode) {
     return traj;
 }
 
-double uncontrolled_final_angle(double dt, SimulationMode mode) { return uncontrolled(dt, mode).back().theta; }
+double uncontrolled_final_angle(double dt, SimulationMode mode) {
+    return uncontrolled(dt, mode).back().theta;
+}
 
 }  // namespace
 
@@ -68,7 +70,8 @@ TEST(Simulator, UncontrolledPendulumLosesEnergyToDampingOnly) {
     double dissipated = 0;
     for (std::size_t k = 1; k < traj.size(); ++k) {
         ASSERT_LE(energy(traj[k]), energy(traj[k - 1]) + 1e-15) << "t = " << traj[k].t;
-        dissipated += 0.001 * p.C * (traj[k].omega * traj[k].omega + traj[k - 1].omega * traj[k - 1].omega) / 2;
+        dissipated += 0.001 * p.C *
+                      (traj[k].omega * traj[k].omega + traj[k - 1].omega * traj[k - 1].omega) / 2;
     }
     EXPECT_NEAR(energy(traj.front()) - energy(traj.back()), dissipated, 1e-6 * dissipated);
     EXPECT_GT(dissipated, 0.0);

@@ -9,10 +9,12 @@ using namespace pendulum;
 using namespace pendulum::app;
 
 namespace {
-TuneRequest request(const std::string& scenario, ControllerKind kind, const std::string& algo, int threads) {
+TuneRequest request(const std::string& scenario, ControllerKind kind, const std::string& algo,
+                    int threads) {
     TuneRequest r;
     r.controller = kind;
-    r.scenario = load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/" + scenario + ".json");
+    r.scenario =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/" + scenario + ".json");
     r.algo = algo;
     r.threads = threads;
     return r;
@@ -72,11 +74,14 @@ TEST(Tuning, SensitivityFlagsTheChaoticRidge) {
     // SPEC §8: the paper's ASTSMC gains on paper-nominal sit where a one-ulp change moves the
     // cost (the independent reference check classifies that case as sensitive), while STSMC's
     // paper gains do not.
-    const Scenario s = load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
-    const auto st = cost_sensitivity(s, ControllerKind::stsmc, controller_info(ControllerKind::stsmc).paper_gains);
+    const Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
+    const auto st = cost_sensitivity(s, ControllerKind::stsmc,
+                                     controller_info(ControllerKind::stsmc).paper_gains);
     EXPECT_LT(st.gain_nudge_rel, 1e-6);
     ASSERT_TRUE(st.half_dt_rel.has_value());
     EXPECT_LT(*st.half_dt_rel, 0.05);
-    const auto ast = cost_sensitivity(s, ControllerKind::astsmc, controller_info(ControllerKind::astsmc).paper_gains);
+    const auto ast = cost_sensitivity(s, ControllerKind::astsmc,
+                                      controller_info(ControllerKind::astsmc).paper_gains);
     EXPECT_GT(ast.gain_nudge_rel, 1e-9);
 }

@@ -44,9 +44,11 @@ using namespace pendulum::app;
 namespace {
 
 // Small scenarios (50 steps), so the rollouts a fuzzed flag set leads to stay cheap.
-const char* const kZoh = R"({"name": "fuzz-zoh", "reference": {"kind": "step", "value": 0.7853981633974483},
+const char* const kZoh =
+    R"({"name": "fuzz-zoh", "reference": {"kind": "step", "value": 0.7853981633974483},
   "horizon": 0.05, "dt": 0.001, "u_max": 6, "disturbance": [{"kind": "step", "start": 0.01, "value": 0.1}]})";
-const char* const kContinuous = R"({"name": "fuzz-continuous", "reference": {"kind": "sine", "offset": 0.5, "amplitude": 0.2,
+const char* const kContinuous =
+    R"({"name": "fuzz-continuous", "reference": {"kind": "sine", "offset": 0.5, "amplitude": 0.2,
   "frequency": 0.5}, "horizon": 0.05, "dt": 0.001, "mode": "continuous", "plant_variants": [{"J": 0.8}, {"km": 1.2}]})";
 
 const Scenario& zoh() {
@@ -115,7 +117,8 @@ void fuzz_tuner(const std::vector<std::string>& words) {
         if (!o.history_path.empty()) check_output_flag("--history", o.history_path);
         if (!o.ioh_dir.empty()) {
             try {
-                check_writable(o.ioh_dir + "/probe");  // the tuner creates the folder first; not here
+                check_writable(o.ioh_dir +
+                               "/probe");  // the tuner creates the folder first; not here
             } catch (const InputError&) {
             }
         }
@@ -124,7 +127,8 @@ void fuzz_tuner(const std::vector<std::string>& words) {
         if (req.settings.swarm && *req.settings.swarm > 64) return kExitOk;
         req.threads = 1;
         req.budget.max_evals = std::min<std::uint64_t>(req.budget.max_evals.value_or(60), 60);
-        if (req.budget.time_limit_s) req.budget.time_limit_s = std::max(*req.budget.time_limit_s, 1e-3);
+        if (req.budget.time_limit_s)
+            req.budget.time_limit_s = std::max(*req.budget.time_limit_s, 1e-3);
         const TuneOutcome out = run_tuning(req, {}, nullptr, /*with_sensitivity=*/false);
         check(out.result.evaluations <= 60);
         for (std::size_t i = 1; i < out.result.history.size(); ++i)
@@ -183,7 +187,8 @@ void fuzz_bounds(ControllerKind controller, const std::string& text) {
     try {
         apply_bounds_flag("--bounds", text, controller, lo, hi);
         check(lo.size() == controller_info(controller).dimension() && hi.size() == lo.size());
-        for (std::size_t i = 0; i < lo.size(); ++i) check(std::isfinite(lo[i]) && std::isfinite(hi[i]) && lo[i] < hi[i]);
+        for (std::size_t i = 0; i < lo.size(); ++i)
+            check(std::isfinite(lo[i]) && std::isfinite(hi[i]) && lo[i] < hi[i]);
     } catch (const UsageError&) {
     }
 }
@@ -226,10 +231,12 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (size > 4096) return 0;  // argv lines, not files
-    std::vector<std::string> words = split_words(std::string(reinterpret_cast<const char*>(data), size));
+    std::vector<std::string> words =
+        split_words(std::string(reinterpret_cast<const char*>(data), size));
     if (words.size() > 64) return 0;
     const std::string first = words.empty() ? "" : words.front();
-    const std::vector<std::string> rest(words.empty() ? words.begin() : words.begin() + 1, words.end());
+    const std::vector<std::string> rest(words.empty() ? words.begin() : words.begin() + 1,
+                                        words.end());
     if (first == "simulate") {
         fuzz_simulate(rest);
     } else if (first == "tuner") {
@@ -248,7 +255,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         fuzz_compare(words);
         for (const auto& w : words) {
             fuzz_numbers(w);
-            for (ControllerKind c : {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc}) {
+            for (ControllerKind c :
+                 {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc}) {
                 fuzz_gains(c, w);
                 fuzz_bounds(c, w);
             }

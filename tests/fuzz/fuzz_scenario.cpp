@@ -51,10 +51,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (s.u_max) check(std::isfinite(*s.u_max) && *s.u_max > 0);
     check(s.plant.J > 0 && s.plant.km > 0);
 
-    const std::int64_t plants = s.plant_variants.empty() ? 1 : static_cast<std::int64_t>(s.plant_variants.size());
+    const std::int64_t plants =
+        s.plant_variants.empty() ? 1 : static_cast<std::int64_t>(s.plant_variants.size());
     if ((s.steps + 1) * plants > kMaxRolloutSamples) return 0;
     for (const auto& info : pendulum::all_controllers()) {
-        const pendulum::ScenarioEvaluation ev = pendulum::evaluate_scenario(s, info.kind, info.paper_gains);
+        const pendulum::ScenarioEvaluation ev =
+            pendulum::evaluate_scenario(s, info.kind, info.paper_gains);
         // A cost is reported only when no simulated plant diverged.
         check(ev.diverged == !ev.cost.has_value());
         // KNOWN FINDING, not checked here so that CI runs stay green until it is fixed: the cost

@@ -17,7 +17,8 @@ namespace {
 // mpirun as CI runs it: as root in a container, more ranks than cores allowed.
 std::vector<std::string> mpirun(int ranks, std::vector<std::string> program_and_args,
                                 const std::vector<std::string>& env = {}) {
-    std::vector<std::string> a = {"--allow-run-as-root", "--oversubscribe", "-np", std::to_string(ranks)};
+    std::vector<std::string> a = {"--allow-run-as-root", "--oversubscribe", "-np",
+                                  std::to_string(ranks)};
     for (const auto& e : env) {
         a.push_back("-x");
         a.push_back(e);
@@ -66,7 +67,8 @@ void expect_tuner_same_on_ranks(int ranks, std::vector<std::string> args) {
     EXPECT_EQ(a, b);
     const std::string ha = e2e::read_file(dir + "/one.csv"), hb = e2e::read_file(dir + "/many.csv");
     EXPECT_GT(e2e::count_lines(ha), 2u);
-    EXPECT_EQ(e2e::csv_without_columns(ha, {"wall_time_s"}), e2e::csv_without_columns(hb, {"wall_time_s"}));
+    EXPECT_EQ(e2e::csv_without_columns(ha, {"wall_time_s"}),
+              e2e::csv_without_columns(hb, {"wall_time_s"}));
 }
 
 }  // namespace
@@ -77,15 +79,17 @@ TEST(MpiTuner, PaperPsoOnTwoRanksEqualsOneProcess) {
 
 TEST(MpiTuner, RobustScenarioOnThreeRanksEqualsOneProcess) {
     // 8 plant variants per gain vector, split unevenly over 3 ranks (and mid-vector).
-    expect_tuner_same_on_ranks(3, {"--algo", "nlopt:GN_CRS2_LM", "--controller", "astsmc", "--scenario",
-                                   e2e::source_path("data/scenarios/hardware-robust.json"), "--max-evals", "400",
-                                   "--threads", "1"});
+    expect_tuner_same_on_ranks(
+        3, {"--algo", "nlopt:GN_CRS2_LM", "--controller", "astsmc", "--scenario",
+            e2e::source_path("data/scenarios/hardware-robust.json"), "--max-evals", "400",
+            "--threads", "1"});
 }
 
 TEST(MpiTuner, OnePointMethodOnTwoRanksEqualsOneProcess) {
     // A local method asks for one point at a time: each rank gets 4 of its 8 plant jobs.
-    expect_tuner_same_on_ranks(2, {"--algo", "nlopt:LN_SBPLX", "--controller", "smc", "--scenario",
-                                   e2e::source_path("data/scenarios/hardware-robust.json"), "--max-evals", "150"});
+    expect_tuner_same_on_ranks(
+        2, {"--algo", "nlopt:LN_SBPLX", "--controller", "smc", "--scenario",
+            e2e::source_path("data/scenarios/hardware-robust.json"), "--max-evals", "150"});
 }
 
 TEST(MpiTuner, BadFlagEndsEveryRankWithOneMessage) {
@@ -97,7 +101,8 @@ TEST(MpiTuner, BadFlagEndsEveryRankWithOneMessage) {
 
 TEST(MpiTuner, BadInputOnOneRankEndsTheJobWithItsMessage) {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto r = run_mpi(2, {"tuner", "--algo", "pso", "--controller", "stsmc"}, {"TUNER_MPI_FAULT=setup:1"});
+    const auto r = run_mpi(2, {"tuner", "--algo", "pso", "--controller", "stsmc"},
+                           {"TUNER_MPI_FAULT=setup:1"});
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_EQ(occurrences(r.err, "tuner: error: --scenario: injected fault"), 1u) << r.err;
@@ -108,8 +113,9 @@ TEST(MpiTuner, BadInputOnOneRankEndsTheJobWithItsMessage) {
 TEST(MpiTuner, RankThatThrowsMidRunEndsTheJob) {
     const std::string dir = e2e::temp_dir();
     const auto t0 = std::chrono::steady_clock::now();
-    const auto r = run_mpi(2, {"tuner", "--algo", "pso", "--controller", "stsmc", "--history", dir + "/h.csv"},
-                           {"TUNER_MPI_FAULT=batch:1"});
+    const auto r =
+        run_mpi(2, {"tuner", "--algo", "pso", "--controller", "stsmc", "--history", dir + "/h.csv"},
+                {"TUNER_MPI_FAULT=batch:1"});
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_NE(r.exit_code, 0) << r.err;
     EXPECT_NE(r.exit_code, -1) << "timed out: " << r.err;
@@ -121,31 +127,39 @@ TEST(MpiTuner, RankThatThrowsMidRunEndsTheJob) {
 TEST(MpiCompare, TwoRanksWriteTheSameRunsAsOneProcess) {
     const std::string dir = e2e::temp_dir();
     const std::string suite = dir + "/suite.json";
-    e2e::write_file(suite, R"({"name": "mpi", "problems": [{"controller": "stsmc", "scenario": ")" +
-                               e2e::source_path("data/scenarios/paper-nominal.json") +
-                               R"("}, {"controller": "smc", "scenario": ")" +
-                               e2e::source_path("data/scenarios/tracking.json") +
-                               R"("}], "algorithms": ["pso:clerc", "nlopt:LN_SBPLX", "nlopt:GN_DIRECT_L"], "seeds": 3, "max_evals": 200})");
+    e2e::write_file(
+        suite,
+        R"({"name": "mpi", "problems": [{"controller": "stsmc", "scenario": ")" +
+            e2e::source_path("data/scenarios/paper-nominal.json") +
+            R"("}, {"controller": "smc", "scenario": ")" +
+            e2e::source_path("data/scenarios/tracking.json") +
+            R"("}], "algorithms": ["pso:clerc", "nlopt:LN_SBPLX", "nlopt:GN_DIRECT_L"], "seeds": 3, "max_evals": 200})");
     const auto one = e2e::run("compare", {"--suite", suite, "--out", dir + "/one", "--quiet"});
     const auto many = run_mpi(2, {"compare", "--suite", suite, "--out", dir + "/many", "--quiet"});
     ASSERT_EQ(one.exit_code, 0) << one.err;
     ASSERT_EQ(many.exit_code, 0) << many.err;
-    const std::string ra = e2e::read_file(dir + "/one/runs.csv"), rb = e2e::read_file(dir + "/many/runs.csv");
+    const std::string ra = e2e::read_file(dir + "/one/runs.csv"),
+                      rb = e2e::read_file(dir + "/many/runs.csv");
     EXPECT_EQ(e2e::count_lines(ra), 1u + 2 * 3 * 3);
-    EXPECT_EQ(e2e::csv_without_columns(ra, {"wall_time_s"}), e2e::csv_without_columns(rb, {"wall_time_s"}));
+    EXPECT_EQ(e2e::csv_without_columns(ra, {"wall_time_s"}),
+              e2e::csv_without_columns(rb, {"wall_time_s"}));
     // Every history was carried over whole (rank 1 ran the odd-numbered runs).
-    for (const char* h : {"paper-nominal_stsmc__pso_clerc__seed2.csv", "tracking_smc__nlopt_LN_SBPLX__seed1.csv",
-                          "tracking_smc__nlopt_GN_DIRECT_L__seed3.csv"})
-        EXPECT_EQ(e2e::csv_without_columns(e2e::read_file(dir + "/one/histories/" + h), {"wall_time_s"}),
-                  e2e::csv_without_columns(e2e::read_file(dir + "/many/histories/" + h), {"wall_time_s"}))
+    for (const char* h :
+         {"paper-nominal_stsmc__pso_clerc__seed2.csv", "tracking_smc__nlopt_LN_SBPLX__seed1.csv",
+          "tracking_smc__nlopt_GN_DIRECT_L__seed3.csv"})
+        EXPECT_EQ(
+            e2e::csv_without_columns(e2e::read_file(dir + "/one/histories/" + h), {"wall_time_s"}),
+            e2e::csv_without_columns(e2e::read_file(dir + "/many/histories/" + h), {"wall_time_s"}))
             << h;
     EXPECT_TRUE(e2e::exists(dir + "/many/summary.md"));
 }
 
 TEST(MpiCompare, BadInputOnOneRankEndsTheJobWithItsMessage) {
     const std::string dir = e2e::temp_dir();
-    const auto r = run_mpi(2, {"compare", "--suite", e2e::source_path("benchmarks/suites/ci.json"), "--out", dir + "/o"},
-                           {"TUNER_MPI_FAULT=setup:1"});
+    const auto r = run_mpi(
+        2,
+        {"compare", "--suite", e2e::source_path("benchmarks/suites/ci.json"), "--out", dir + "/o"},
+        {"TUNER_MPI_FAULT=setup:1"});
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_EQ(occurrences(r.err, "compare: error: --suite: injected fault"), 1u) << r.err;
     EXPECT_FALSE(e2e::exists(dir + "/o/runs.csv"));

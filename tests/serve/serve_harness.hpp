@@ -1,12 +1,14 @@
 #pragma once
 // Test harness for `tuner serve`: starts the server on a free loopback port (--port 0, the port
 // read back from its stdout), talks to it with cpp-httplib, and always kills it at the end.
+#include <fcntl.h>
 #include <httplib.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <csignal>
-#include <fcntl.h>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,9 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
 #include <vector>
 
 #include "../e2e_support.hpp"  // e2e::scaled_timeout: every wait below is scaled under sanitizers
@@ -24,9 +24,13 @@
 namespace serve_test {
 
 // A bound for httplib's connection and read timeouts (whole seconds), scaled like the others.
-inline time_t scaled_seconds(double seconds) { return static_cast<time_t>(std::ceil(e2e::scaled_timeout(seconds))); }
+inline time_t scaled_seconds(double seconds) {
+    return static_cast<time_t>(std::ceil(e2e::scaled_timeout(seconds)));
+}
 
-inline std::string bin(const std::string& program) { return std::string(TUNER_BIN_DIR) + "/" + program; }
+inline std::string bin(const std::string& program) {
+    return std::string(TUNER_BIN_DIR) + "/" + program;
+}
 
 inline std::string slurp(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
@@ -60,18 +64,24 @@ inline int listening_port(const std::string& out) {
     if (at == std::string::npos) return 0;
     int port = 0;
     std::size_t i = at + prefix.size(), digits = 0;
-    for (; i < out.size() && out[i] >= '0' && out[i] <= '9' && digits < 6; ++i, ++digits) port = port * 10 + (out[i] - '0');
+    for (; i < out.size() && out[i] >= '0' && out[i] <= '9' && digits < 6; ++i, ++digits)
+        port = port * 10 + (out[i] - '0');
     // a whole number followed by the end of the line (not a line still being written)
-    return digits > 0 && i < out.size() && (out[i] == '\n' || out[i] == '\r' || out[i] == ' ' || out[i] == '/') ? port : 0;
+    return digits > 0 && i < out.size() &&
+                   (out[i] == '\n' || out[i] == '\r' || out[i] == ' ' || out[i] == '/')
+               ? port
+               : 0;
 }
 
 // A running `tuner serve`; the destructor kills it (SIGKILL) if it still runs.
 class Server {
-public:
-    Server(const std::string& log_dir, const std::vector<std::string>& args, const std::string& tag = "serve") {
+  public:
+    Server(const std::string& log_dir, const std::vector<std::string>& args,
+           const std::string& tag = "serve") {
         out_path_ = log_dir + "/" + tag + ".out";
         err_path_ = log_dir + "/" + tag + ".err";
-        std::vector<std::string> argv_s = {bin("tuner"), "serve", "--port", "0", "--log-level", "warn"};
+        std::vector<std::string> argv_s = {bin("tuner"), "serve",       "--port",
+                                           "0",          "--log-level", "warn"};
         argv_s.insert(argv_s.end(), args.begin(), args.end());
         std::vector<char*> argv;
         for (auto& a : argv_s) argv.push_back(a.data());
@@ -91,7 +101,8 @@ public:
             ::execv(argv[0], argv.data());
             ::_exit(127);
         }
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(10));
+        const auto deadline = std::chrono::steady_clock::now() +
+                              std::chrono::duration<double>(e2e::scaled_timeout(10));
         while (port_ == 0 && std::chrono::steady_clock::now() < deadline) {
             port_ = listening_port(slurp(out_path_));
             if (port_ != 0) break;
@@ -136,7 +147,8 @@ public:
     int stop(double timeout_s = 20) {
         if (pid_ <= 0) return exit_code();
         ::kill(pid_, SIGTERM);
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
+        const auto deadline = std::chrono::steady_clock::now() +
+                              std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
         while (running()) {
             if (std::chrono::steady_clock::now() > deadline) {
                 kill9();
@@ -147,10 +159,12 @@ public:
         return exit_code();
     }
     int exit_code() const {
-        return WIFEXITED(exit_status_) ? WEXITSTATUS(exit_status_) : 128 + (WIFSIGNALED(exit_status_) ? WTERMSIG(exit_status_) : 0);
+        return WIFEXITED(exit_status_)
+                   ? WEXITSTATUS(exit_status_)
+                   : 128 + (WIFSIGNALED(exit_status_) ? WTERMSIG(exit_status_) : 0);
     }
 
-private:
+  private:
     pid_t pid_ = -1;
     int port_ = 0;
     int exit_status_ = 0;
@@ -159,8 +173,9 @@ private:
 
 // A small JSON client for one server.
 class Client {
-public:
-    explicit Client(int port, std::string token = {}) : c_("127.0.0.1", port), token_(std::move(token)) {
+  public:
+    explicit Client(int port, std::string token = {})
+        : c_("127.0.0.1", port), token_(std::move(token)) {
         c_.set_connection_timeout(scaled_seconds(5));
         c_.set_read_timeout(scaled_seconds(30));
         c_.set_keep_alive(true);
@@ -184,12 +199,15 @@ public:
         auto r = c_.Post(path, headers(), body, "application/json");
         return r ? Reply{r->status, r->body} : Reply{};
     }
-    Reply post(const std::string& path, const nlohmann::json& body) { return post(path, body.dump()); }
+    Reply post(const std::string& path, const nlohmann::json& body) {
+        return post(path, body.dump());
+    }
     httplib::Client& raw() { return c_; }
 
     // Polls until the job has ended (≤ scaled timeout); returns its last JSON.
     nlohmann::json wait_job(std::int64_t id, double timeout_s = 60) {
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
+        const auto deadline = std::chrono::steady_clock::now() +
+                              std::chrono::duration<double>(e2e::scaled_timeout(timeout_s));
         nlohmann::json j;
         while (std::chrono::steady_clock::now() < deadline) {
             j = get("/v1/jobs/" + std::to_string(id)).json();
@@ -200,7 +218,7 @@ public:
         return j;
     }
 
-private:
+  private:
     httplib::Client c_;
     std::string token_;
 };
