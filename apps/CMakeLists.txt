@@ -1,33 +1,20 @@
-add_library(tuner_app_common STATIC app_common.cpp)
-target_include_directories(tuner_app_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(tuner_app_common PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(tuner_app_common PUBLIC tuner_core CLI11::CLI11 nlohmann_json::nlohmann_json
-                      spdlog::spdlog fmt::fmt)
+# apps/: the subsystems the programs are made of, each its own library linking only what it uses,
+# and the three thin mains. Arrows point down: common <- tuning <- {suite, service, cli}; plot is
+# a leaf; reproduce and mpi sit on the suite.
+add_subdirectory(common)     # exit codes, UsageError, signals, data paths, flag helpers
+add_subdirectory(tuning)     # the glue from the cost engine to an optimiser: one request, one result
+add_subdirectory(plot)       # gnuplot scripts and PNGs
+add_subdirectory(suite)      # comparison suites, their statistics and reports (compare)
+add_subdirectory(reproduce)  # tuner reproduce: the paper's tables and figures
+add_subdirectory(mpi)        # spreading batches and suite runs over MPI ranks (or one process)
+add_subdirectory(service)    # tuner serve / submit / status / fetch, the job store, the dashboard
+add_subdirectory(cli)        # the option sets of simulate, tuner and compare
 
 add_executable(simulate simulate.cpp)
-target_link_libraries(simulate PRIVATE tuner_suite)
-
-add_library(tuner_tuning STATIC tuning.cpp)
-target_link_libraries(tuner_tuning PUBLIC tuner_app_common tuner_optimizers)
-
-# The tuning service (`tuner serve`, `tuner submit/status/fetch`): cpp-httplib (Debian's
-# libcpp-httplib-dev, a compiled library found through pkg-config) and SQLite.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
-find_package(SQLite3 REQUIRED)
-add_library(tuner_serve STATIC serve.cpp serve_store.cpp serve_cli.cpp)
-target_link_libraries(tuner_serve PUBLIC tuner_tuning PkgConfig::CPP_HTTPLIB SQLite::SQLite3 Threads::Threads)
+target_link_libraries(simulate PRIVATE tuner_cli_simulate)
 
 add_executable(tuner tuner.cpp)
-target_link_libraries(tuner PRIVATE tuner_suite tuner_serve)
-
-add_library(tuner_suite STATIC suite.cpp gnuplot.cpp reproduce.cpp mpi_support.cpp cli_options.cpp)
-target_link_libraries(tuner_suite PUBLIC tuner_tuning)
-# -DWITH_MPI=ON: apps/mpi_support.cpp talks MPI; otherwise it is the one-process stand-in.
-if(WITH_MPI)
-  target_link_libraries(tuner_suite PUBLIC MPI::MPI_CXX)
-  target_compile_definitions(tuner_suite PUBLIC TUNER_WITH_MPI=1)
-endif()
+target_link_libraries(tuner PRIVATE tuner_cli_tuner tuner_mpi tuner_service tuner_reproduce)
 
 add_executable(compare compare.cpp)
-target_link_libraries(compare PRIVATE tuner_suite)
+target_link_libraries(compare PRIVATE tuner_cli_compare tuner_mpi tuner_suite)

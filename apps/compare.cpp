@@ -6,10 +6,10 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/app_common.hpp"
-#include "apps/cli_options.hpp"
-#include "apps/mpi_support.hpp"
-#include "apps/suite.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/cli/compare_options.hpp"
+#include "apps/mpi/mpi_support.hpp"
+#include "apps/suite/suite.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "apps/app_common.hpp"
-#include "apps/cli_options.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/cli/simulate_options.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/simulator.hpp"

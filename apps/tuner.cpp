@@ -8,12 +8,12 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/app_common.hpp"
-#include "apps/cli_options.hpp"
-#include "apps/mpi_support.hpp"
-#include "apps/reproduce.hpp"
-#include "apps/serve_cli.hpp"
-#include "apps/tuning.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/cli/tuner_options.hpp"
+#include "apps/mpi/mpi_support.hpp"
+#include "apps/reproduce/reproduce.hpp"
+#include "apps/service/serve_cli.hpp"
+#include "apps/tuning/tuning.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "optimizers/history.hpp"
@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
     CLI::App* const reproduce = o.reproduce;
 
     // The tuning service: `tuner serve` and its clients `submit`, `status`, `fetch`
-    // (apps/serve*.cpp).
+    // (apps/service/serve*.cpp).
     const auto service = serve::add_service_commands(app);
 
     // Under mpirun (MPI build): rank 0 tunes, the others evaluate their share of every batch.

@@ -5,6 +5,6 @@ target_compile_definitions(rollout_bench PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOU
 # The per-batch cost of MPI (README "Running on a cluster with MPI"); run under mpirun.
 if(WITH_MPI)
   add_executable(mpi_bench mpi_bench.cpp)
-  target_link_libraries(mpi_bench PRIVATE tuner_suite benchmark::benchmark)
+  target_link_libraries(mpi_bench PRIVATE tuner_mpi benchmark::benchmark)
   target_compile_definitions(mpi_bench PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/mpi_support.hpp"
+#include "apps/mpi/mpi_support.hpp"
 #include "core/controller.hpp"
 #include "core/cost_engine.hpp"
 #include "core/scenario.hpp"

@@ -47,7 +47,7 @@ class CostEngine {
 
     std::uint64_t evaluations() const { return evaluations_.load(std::memory_order_relaxed); }
 
-    // The two halves of evaluate_raw, for spreading one batch over processes (apps/mpi_support):
+    // The two halves of evaluate_raw, for spreading one batch over processes (apps/mpi/mpi_support):
     // a batch of `count` gain vectors is count × plants() jobs, job k being gain vector
     // k / plants() on plant variant k % plants(). Any split of the jobs gives the same bits.
     std::size_t plants() const { return plants_.size(); }

@@ -47,7 +47,7 @@ fi
 # npm packages, pinned by their package-lock.json, into the project's folders (gitignored):
 # uPlot for the dashboard (served by `tuner serve`), playwright-core for its browser test.
 root="$(cd "$(dirname "$0")/.." && pwd)"
-for dir in apps/web tests/serve; do
+for dir in apps/service/web tests/serve; do
   if [ -f "$root/$dir/node_modules/.package-lock.json" ] &&
      [ ! "$root/$dir/package-lock.json" -nt "$root/$dir/node_modules/.package-lock.json" ]; then
     continue

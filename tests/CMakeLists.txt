@@ -48,7 +48,7 @@ endif()
 if(WITH_MPI)
   add_executable(mpi_tests mpi/mpi_e2e.cpp e2e_support.cpp)
   target_include_directories(mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(mpi_tests PRIVATE tuner_suite GTest::gtest_main nlohmann_json::nlohmann_json fmt::fmt)
+  target_link_libraries(mpi_tests PRIVATE tuner_mpi GTest::gtest_main nlohmann_json::nlohmann_json fmt::fmt)
   target_compile_definitions(mpi_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TUNER_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
                              TUNER_MPIEXEC="${MPIEXEC_EXECUTABLE}")

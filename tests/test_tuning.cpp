@@ -3,7 +3,7 @@
 
 #include <cstring>
 
-#include "apps/tuning.hpp"
+#include "apps/tuning/tuning.hpp"
 
 using namespace pendulum;
 using namespace pendulum::app;

@@ -15,7 +15,8 @@ endif()
 # root CMakeLists already compiles and links every target with it; without it, add them to the
 # project libraries here, and to whatever links them.
 set(TUNER_FUZZ_SANITIZERS address,undefined)
-set(tuner_fuzz_libraries tuner_core tuner_optimizers tuner_app_common tuner_tuning tuner_suite)
+set(tuner_fuzz_libraries tuner_core tuner_optimizers tuner_app_common tuner_tuning tuner_plot
+    tuner_suite tuner_reproduce tuner_cli_simulate tuner_cli_tuner tuner_cli_compare)
 foreach(lib IN LISTS tuner_fuzz_libraries)
   # Coverage feedback from the code under test, not only from the fuzz targets themselves.
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
@@ -37,4 +38,4 @@ function(tuner_fuzz_target name)
 endfunction()
 
 tuner_fuzz_target(fuzz_scenario tuner_core)
-tuner_fuzz_target(fuzz_cli tuner_suite)
+tuner_fuzz_target(fuzz_cli tuner_cli_simulate tuner_cli_tuner tuner_cli_compare)

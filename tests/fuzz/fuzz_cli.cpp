@@ -16,7 +16,7 @@
 // crash or sanitizer report, or an uncaught exception.
 //
 // The option declarations and the checks after parsing are the programs' own
-// (apps/cli_options.cpp, apps/app_common.cpp, apps/tuning.cpp).
+// (apps/cli/*_options.cpp, apps/common/app_common.cpp, apps/tuning/tuning.cpp).
 // Nothing here reads or writes a file: scenarios are parsed from the texts below, output paths
 // are only checked (core/atomic_file.cpp check_writable), --ioh folders are not created.
 #include <CLI/CLI.hpp>
@@ -29,10 +29,12 @@
 #include <string>
 #include <vector>
 
-#include "apps/app_common.hpp"
-#include "apps/cli_options.hpp"
-#include "apps/reproduce.hpp"
-#include "apps/tuning.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/cli/compare_options.hpp"
+#include "apps/cli/simulate_options.hpp"
+#include "apps/cli/tuner_options.hpp"
+#include "apps/reproduce/reproduce.hpp"
+#include "apps/tuning/tuning.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/scenario.hpp"

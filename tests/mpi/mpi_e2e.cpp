@@ -1,5 +1,5 @@
 // The MPI build (-DWITH_MPI=ON) end to end: `mpirun -np N tuner|compare` against one process,
-// and the failure protocol (apps/mpi_support.hpp). Built and run only in the MPI build.
+// and the failure protocol (apps/mpi/mpi_support.hpp). Built and run only in the MPI build.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "apps/mpi_support.hpp"
-#include "apps/suite.hpp"
+#include "apps/mpi/mpi_support.hpp"
+#include "apps/suite/suite.hpp"
 #include "e2e_support.hpp"
 
 namespace {

@@ -1,4 +1,4 @@
-#include "apps/app_common.hpp"
+#include "apps/common/app_common.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 
 #ifndef TUNER_SOURCE_DIR
@@ -194,6 +195,19 @@ std::string metrics_table(const Metrics& m) {
                            v ? fmt::format("{:.6g}", *v) : std::string("null"), units[i++]);
     }
     return out;
+}
+
+void check_output_flag(const std::string& flag, const std::string& path) {
+    try {
+        check_writable(path);
+    } catch (const InputError& e) {
+        throw UsageError(flag, e.what());
+    }
+}
+
+void add_log_level(CLI::App& app, std::string& level) {
+    app.add_option("--log-level", level, "trace, debug, info, warn, error, off")
+        ->capture_default_str();
 }
 
 void init_logging(const std::string& program) {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/tuning.hpp"
+#include "apps/tuning/tuning.hpp"
 
 namespace pendulum::app {
 

@@ -1,7 +1,7 @@
 #pragma once
 // `tuner serve`: the tuning service. HTTP/1.1 + JSON (cpp-httplib), a SQLite job store, a bounded
 // FIFO queue served by N workers that run the tuning library's run_tuning, live progress as
-// Server-Sent Events, and the dashboard (apps/web/).
+// Server-Sent Events, and the dashboard (apps/service/web/).
 #include <atomic>
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "apps/tuning.hpp"
+#include "apps/tuning/tuning.hpp"
 
 namespace pendulum::serve {
 

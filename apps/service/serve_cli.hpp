@@ -6,7 +6,7 @@
 #include <optional>
 #include <string>
 
-#include "apps/serve.hpp"
+#include "apps/service/serve.hpp"
 
 namespace pendulum::serve {
 

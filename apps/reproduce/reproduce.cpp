@@ -1,4 +1,4 @@
-#include "apps/reproduce.hpp"
+#include "apps/reproduce/reproduce.hpp"
 
 #include <fmt/format.h>
 
@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/app_common.hpp"
-#include "apps/gnuplot.hpp"
-#include "apps/suite.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/plot/gnuplot.hpp"
+#include "apps/suite/suite.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"

@@ -1,10 +1,10 @@
-#include "apps/tuning.hpp"
+#include "apps/tuning/tuning.hpp"
 
 #include <fmt/format.h>
 
 #include <cmath>
 
-#include "apps/app_common.hpp"
+#include "apps/common/app_common.hpp"
 
 namespace pendulum::app {
 

@@ -1,4 +1,4 @@
-#include "apps/serve_store.hpp"
+#include "apps/service/serve_store.hpp"
 
 #include <fmt/format.h>
 #include <sqlite3.h>

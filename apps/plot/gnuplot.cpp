@@ -1,4 +1,4 @@
-#include "apps/gnuplot.hpp"
+#include "apps/plot/gnuplot.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>

@@ -1,4 +1,4 @@
-#include "apps/serve.hpp"
+#include "apps/service/serve.hpp"
 
 #include <arpa/inet.h>
 #include <fmt/format.h>
@@ -24,8 +24,8 @@
 #include <sstream>
 #include <thread>
 
-#include "apps/app_common.hpp"
-#include "apps/serve_store.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/service/serve_store.hpp"
 #include "core/errors.hpp"
 #include "optimizers/history.hpp"
 
@@ -487,7 +487,7 @@ struct Asset {
 };
 
 std::map<std::string, Asset> load_assets() {
-    const std::string web = app::resolve_data_path("apps/web");
+    const std::string web = app::resolve_data_path("apps/service/web");
     const std::vector<std::tuple<std::string, std::string, std::string>> files = {
         {"/", "index.html", "text/html; charset=utf-8"},
         {"/assets/app.js", "app.js", "text/javascript; charset=utf-8"},

@@ -1,4 +1,4 @@
-#include "apps/mpi_support.hpp"
+#include "apps/mpi/mpi_support.hpp"
 
 #include <fmt/format.h>
 
@@ -10,8 +10,8 @@
 #include <stdexcept>
 #include <string_view>
 
-#include "apps/app_common.hpp"
-#include "apps/suite.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/suite/suite.hpp"
 
 #ifdef TUNER_WITH_MPI
 #include <mpi.h>

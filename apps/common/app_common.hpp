@@ -33,7 +33,7 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
                 const std::function<int()>& body);
 
 // Where run_guarded's one error line goes (default: stderr). The MPI build routes it through
-// apps/mpi_support.hpp's Phases, which decides which rank prints and whether the job must end.
+// apps/mpi/mpi_support.hpp's Phases, which decides which rank prints and whether the job must end.
 using ErrorReporter = std::function<void(int exit_code, const std::string& line)>;
 void set_error_reporter(ErrorReporter reporter);
 
@@ -63,6 +63,11 @@ nlohmann::ordered_json optional_number(std::optional<double> x);
 std::string format_gains(ControllerKind controller, const std::vector<double>& gains);
 // A two-column table of the metrics for people.
 std::string metrics_table(const Metrics& m);
+
+// check_writable(path), its InputError turned into a UsageError naming the flag.
+void check_output_flag(const std::string& flag, const std::string& path);
+// --log-level LEVEL, for every program.
+void add_log_level(CLI::App& app, std::string& level);
 
 void init_logging(const std::string& program);
 void set_log_level(const std::string& level);

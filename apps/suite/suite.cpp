@@ -1,4 +1,4 @@
-#include "apps/suite.hpp"
+#include "apps/suite/suite.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -12,8 +12,8 @@
 #include <filesystem>
 #include <mutex>
 
-#include "apps/app_common.hpp"
-#include "apps/gnuplot.hpp"
+#include "apps/common/app_common.hpp"
+#include "apps/plot/gnuplot.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"

@@ -1,4 +1,4 @@
-#include "apps/serve_cli.hpp"
+#include "apps/service/serve_cli.hpp"
 
 #include <fmt/format.h>
 #include <httplib.h>
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <thread>
 
-#include "apps/app_common.hpp"
+#include "apps/common/app_common.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 

@@ -1,0 +1,39 @@
+#include "apps/cli/simulate_options.hpp"
+
+#include "apps/common/app_common.hpp"
+
+namespace pendulum::app {
+
+void add_simulate_options(CLI::App& app, SimulateOptions& o) {
+    if (o.scenario_path.empty()) o.scenario_path = default_scenario_path();
+    // Required, but checked after parsing: CLI11 checks requirements before unknown flags, and a
+    // typo (--controler) deserves its own message.
+    app.add_option("--controller", o.controller, "smc, stsmc or astsmc (required)");
+    app.add_option("--gains", o.gains,
+                   "comma-separated gains in SPEC §2 order, e.g. 6.8089,4.9999,3.7992 (required)");
+    app.add_option("--scenario", o.scenario_path, "scenario JSON file")->capture_default_str();
+    app.add_flag("--json", o.json, "print one JSON object (SPEC §7)");
+    app.add_option("--trajectory", o.trajectory_path,
+                   "write the nominal plant's trajectory as CSV "
+                   "(t,theta,omega,theta_ref,error,u,s,z,phihat,phi)");
+    add_log_level(app, o.log_level);
+}
+
+SimulateInputs parse_simulate_flags(const CLI::App& app, const SimulateOptions& o) {
+    if (o.controller.empty())
+        throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
+    if (o.gains.empty())
+        throw UsageError("--gains", "is required, e.g. --gains 6.8089,4.9999,3.7992");
+    if (app.count("--trajectory") && o.trajectory_path.empty())
+        throw UsageError("--trajectory", "empty path");
+    SimulateInputs in;
+    in.controller = parse_controller_flag("--controller", o.controller);
+    in.gains = parse_gains_flag("--gains", o.gains, in.controller);
+    return in;
+}
+
+void check_simulate_outputs(const SimulateOptions& o) {
+    if (!o.trajectory_path.empty()) check_output_flag("--trajectory", o.trajectory_path);
+}
+
+}  // namespace pendulum::app

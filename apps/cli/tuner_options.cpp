@@ -1,0 +1,59 @@
+#include "apps/cli/tuner_options.hpp"
+
+#include "apps/common/app_common.hpp"
+
+namespace pendulum::app {
+
+void add_tuner_options(CLI::App& app, TunerOptions& o) {
+    TuneFlags& t = o.tune;
+    if (t.scenario_path.empty()) t.scenario_path = default_scenario_path();
+    app.add_option("--algo", t.algo, "optimiser name; see --list-algos")->capture_default_str();
+    app.add_option("--controller", t.controller, "smc, stsmc or astsmc (required)");
+    app.add_option("--scenario", t.scenario_path, "scenario JSON file")->capture_default_str();
+    // Signed on purpose: CLI11 would wrap "-5" into an unsigned 2^64 - 5.
+    app.add_option("--seed", t.seed, "random seed")->capture_default_str();
+    app.add_option("--threads", t.threads, "worker threads (0: all cores)")->capture_default_str();
+    app.add_option("--max-evals", t.max_evals,
+                   "evaluation budget (default: the algorithm's own, 3000 for the paper's PSO)");
+    app.add_option("--time-limit", t.time_limit, "seconds after which no new evaluation starts");
+    app.add_option("--target", t.target, "stop at the first cost at or below this");
+    app.add_option("--swarm", t.swarm, "PSO swarm size (default 30)");
+    app.add_option("--iterations", t.iterations,
+                   "PSO iterations (default: max-evals / swarm, else 100)");
+    app.add_option("--bounds", o.bounds_text, "override the tuning box, e.g. c=1:10,k1=0.1:20");
+    app.add_option("--history", o.history_path,
+                   "write the convergence history (CSV, or JSON for *.json)");
+    app.add_flag("--json", o.json, "print one JSON object (SPEC §7)");
+    app.add_flag("--list-algos", o.list_algos, "list the optimiser names and exit");
+    add_log_level(app, o.log_level);
+    app.add_option("--ioh", o.ioh_dir,
+                   "also write the run in IOHprofiler's format into this folder (for IOHanalyzer)");
+
+    ReproduceOptions& r = o.repro;
+    o.reproduce = app.add_subcommand(
+        "reproduce", "regenerate the paper's Tables 3-5 and Figures 3-12 beside our results");
+    o.reproduce->add_option("--out", r.out_dir, "output folder")->capture_default_str();
+    o.reproduce->add_option("--seeds", r.seeds, "PSO seeds per problem")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    o.reproduce->add_option("--max-evals", r.max_evals, "evaluations per run")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    o.reproduce->add_option("--threads", r.threads, "runs at once (0: all cores)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 4096));
+    o.reproduce->add_flag("--quiet", r.quiet, "print only the report's path");
+}
+
+TuneRequest tuner_request(const CLI::App& app, const TunerOptions& o,
+                          std::unique_ptr<opt::Optimizer>* probe) {
+    TuneRequest req = build_tune_request(o.tune);
+    if (app.count("--history") && o.history_path.empty())
+        throw UsageError("--history", "empty path");
+    apply_bounds_flag("--bounds", o.bounds_text, req.controller, req.lower, req.upper);
+    std::unique_ptr<opt::Optimizer> p = probe_algorithm(req);
+    if (probe) *probe = std::move(p);
+    return req;
+}
+
+}  // namespace pendulum::app

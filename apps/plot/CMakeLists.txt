@@ -1,0 +1,3 @@
+add_library(tuner_plot STATIC gnuplot.cpp)
+target_include_directories(tuner_plot PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tuner_plot PUBLIC tuner_core PRIVATE fmt::fmt spdlog::spdlog)

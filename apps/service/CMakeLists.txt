@@ -1,0 +1,9 @@
+# The tuning service (`tuner serve`, `tuner submit/status/fetch`): cpp-httplib (Debian's
+# libcpp-httplib-dev, a compiled library found through pkg-config) and SQLite. The dashboard's
+# files (web/) are served from the source tree (or the installed prefix).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+find_package(SQLite3 REQUIRED)
+add_library(tuner_service STATIC serve.cpp serve_store.cpp serve_cli.cpp)
+target_link_libraries(tuner_service PUBLIC tuner_tuning PkgConfig::CPP_HTTPLIB SQLite::SQLite3
+                      Threads::Threads)
