@@ -19,7 +19,7 @@ set(TUNER_SANITIZE "" CACHE STRING "Sanitizers to enable, e.g. address,undefined
 option(WITH_MPI "Spread tuner batches and compare runs over MPI ranks (OpenMPI; README)" OFF)
 option(TUNER_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see scripts/fuzz.sh)" OFF)
 
-# SPEC §8: no FMA contraction, so results do not depend on -march or the machine.
+# docs/model.md §9.1: no FMA contraction, so results do not depend on -march or the machine.
 # -fno-tree-slp-vectorize: GCC 12.2 miscompiles vector initialiser lists at -O3 with AVX-512
 # (see tests/test_gcc_slp_hazard.cpp); it costs nothing measurable on the scalar rollout.
 add_compile_options(-Wall -Wextra -Wpedantic -ffp-contract=off -fno-tree-slp-vectorize)

@@ -1,11 +1,12 @@
-// simulate: one closed-loop rollout of a controller with given gains on a scenario (SPEC §7).
+// simulate: one closed-loop rollout of a controller with given gains on a scenario
+// (docs/cli.md §2).
 #include <fmt/format.h>
 
 #include <cmath>
 #include <cstdio>
 
-#include "apps/common/app_common.hpp"
 #include "apps/cli/simulate_options.hpp"
+#include "apps/common/app_common.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/simulator.hpp"
@@ -29,7 +30,8 @@ std::string trajectory_csv(const std::vector<TrajectorySample>& samples) {
 
 int main(int argc, char** argv) {
     CLI::App app{
-        "Simulate one controller with given gains on a scenario and report the SPEC metrics."};
+        "Simulate one controller with given gains on a scenario and report its metrics "
+        "(docs/model.md §7)."};
     SimulateOptions o;
     add_simulate_options(app, o);
 

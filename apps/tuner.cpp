@@ -1,4 +1,4 @@
-// tuner: tune a controller's gains on a scenario with one optimiser (SPEC §7).
+// tuner: tune a controller's gains on a scenario with one optimiser (docs/cli.md §3).
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/common/app_common.hpp"
 #include "apps/cli/tuner_options.hpp"
+#include "apps/common/app_common.hpp"
 #include "apps/mpi/mpi_support.hpp"
 #include "apps/reproduce/reproduce.hpp"
 #include "apps/service/serve_cli.hpp"
@@ -123,7 +123,8 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
                  ? fmt::format(", by {:.2e} at dt/2\n", *out.sensitivity->half_dt_rel)
                  : std::string(", diverges at dt/2\n");
         if (out.sensitivity->gain_nudge_rel > 1e-6)
-            s += "            (on a rounding-sensitive ridge: SPEC §8; the optimum is fragile)\n";
+            s += "            (on a rounding-sensitive ridge: docs/model.md §9.3; the optimum is "
+                 "fragile)\n";
     }
     if (history) s += fmt::format("history     {}\n", *history);
     if (out.best.metrics)

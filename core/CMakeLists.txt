@@ -17,8 +17,8 @@ target_link_libraries(tuner_core
 
 # The batched rollout kernel once more for AVX2, chosen at run time (core/batch_rollout.cpp), so
 # the build itself needs no AVX2. -mavx2 without -mfma: no fused multiply-adds can appear
-# (SPEC §8; -ffp-contract=off applies as everywhere). Its own namespace keeps its inline code
-# apart from the baseline copy (core/lanes.hpp).
+# (docs/model.md §9.1; -ffp-contract=off applies as everywhere). Its own namespace keeps its
+# inline code apart from the baseline copy (core/lanes.hpp).
 include(CheckCXXCompilerFlag)
 # AVX-512 kernel width: 16 lanes, two zmm registers per value, keep two independent chains in
 # flight (measured on this Xeon: 8 lanes 94 M particle-steps/s for stsmc, 16 lanes 128 M/s).

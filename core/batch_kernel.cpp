@@ -1,8 +1,8 @@
 // One width of the rollout kernel for one instruction set: this file is compiled once per
 // target, PENDULUM_SIMD_TARGET naming it (generic: the default; avx2: with -mavx2, and never
-// -mfma, SPEC §8; avx512: with -mavx512f -mavx512dq). It includes no header that declares inline
-// code outside the target's namespace, but for libstdc++'s std::experimental::simd, which is
-// built to be compiled for several targets in one program (core/lanes.hpp explains).
+// -mfma, docs/model.md §9.1; avx512: with -mavx512f -mavx512dq). It includes no header that
+// declares inline code outside the target's namespace, but for libstdc++'s std::experimental::simd,
+// which is built to be compiled for several targets in one program (core/lanes.hpp explains).
 #include "core/batch_kernel.hpp"
 
 #include "core/lanes_simd.hpp"

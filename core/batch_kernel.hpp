@@ -8,7 +8,7 @@ namespace pendulum {
 
 struct BatchKernel {
     int width;  // lanes per call
-    // Rolls out exactly `width` lanes in zoh mode (SPEC §3); out[i] for lanes[i].
+    // Rolls out exactly `width` lanes in zoh mode (docs/model.md §5.2); out[i] for lanes[i].
     void (*rollout_zoh)(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
                         LaneOutcome* out);
 };

@@ -9,8 +9,9 @@
 namespace pendulum {
 
 namespace {
-// Built once, at first use. The bounds are SPEC §2's defaults; test_controller.cpp checks them
-// element by element (GCC 12 at -O3 with AVX-512 once turned {0.1, 0.1, 0.1, 0.0} into four 0.1s).
+// Built once, at first use. The bounds are docs/model.md §3.8's defaults; test_controller.cpp
+// checks them element by element (GCC 12 at -O3 with AVX-512 once turned {0.1, 0.1, 0.1, 0.0} into
+// four 0.1s).
 const std::vector<ControllerInfo>& catalogue() {
     static const std::vector<ControllerInfo> controllers = {
         {ControllerKind::smc,

@@ -1,5 +1,6 @@
 #pragma once
-// Controller catalogue (SPEC §2): names, gain names in order, default tuning box, paper gains.
+// Controller catalogue (docs/model.md §3): names, gain names in order, default tuning box, paper
+// gains.
 #include <array>
 #include <span>
 #include <string>

@@ -21,7 +21,7 @@ namespace pendulum {
 
 class CostEngine {
   public:
-    // What an optimiser sees for a diverged (or non-finite) evaluation (SPEC §3).
+    // What an optimiser sees for a diverged (or non-finite) evaluation (docs/model.md §6).
     static constexpr double kDivergencePenalty = 1e9;
 
     // threads = 0: all cores.
@@ -47,9 +47,10 @@ class CostEngine {
 
     std::uint64_t evaluations() const { return evaluations_.load(std::memory_order_relaxed); }
 
-    // The two halves of evaluate_raw, for spreading one batch over processes (apps/mpi/mpi_support):
-    // a batch of `count` gain vectors is count × plants() jobs, job k being gain vector
-    // k / plants() on plant variant k % plants(). Any split of the jobs gives the same bits.
+    // The two halves of evaluate_raw, for spreading one batch over processes
+    // (apps/mpi/mpi_support): a batch of `count` gain vectors is count × plants() jobs, job k being
+    // gain vector k / plants() on plant variant k % plants(). Any split of the jobs gives the same
+    // bits.
     std::size_t plants() const { return plants_.size(); }
     // Per-plant costs of jobs [begin, end) (nullopt: diverged, or a non-finite gain vector).
     std::vector<std::optional<double>> evaluate_plant_jobs(std::span<const double> gains,

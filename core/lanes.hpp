@@ -4,7 +4,7 @@
 // path of `rollout`) and L = Lanes<W> (W doubles: the batched path). Every operation here is
 // lane-wise IEEE arithmetic (+ − × ÷ √, compares, selects, bit masks), so each lane of a W-pack
 // computes the bits the scalar pack computes from that lane's inputs. That is what makes the
-// batched and the scalar rollouts agree bit for bit (SPEC §8), given the build's
+// batched and the scalar rollouts agree bit for bit (docs/model.md §9.3), given the build's
 // -ffp-contract=off and no -ffast-math.
 //
 // This header has the scalar pack; the W-lane packs, on std::experimental::simd, are in
@@ -81,7 +81,7 @@ PENDULUM_SIMD_INLINE typename L::D min(typename L::D a, typename L::D b) {
     return L::select(b < a, b, a);
 }
 
-// sgn with sgn(0) = 0 (SPEC §2), as the double (s > 0) − (s < 0).
+// sgn with sgn(0) = 0 (docs/model.md §3.1), as the double (s > 0) − (s < 0).
 template <class L>
 PENDULUM_SIMD_INLINE typename L::D sgn(typename L::D s) {
     const typename L::D one = L::splat(1.0), zero = L::splat(0.0);

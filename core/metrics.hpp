@@ -1,6 +1,6 @@
 #pragma once
-// Closed-loop performance metrics (SPEC §4) and an online accumulator that computes them while
-// the rollout runs, so no trajectory has to be stored.
+// Closed-loop performance metrics (docs/model.md §7) and an online accumulator that computes them
+// while the rollout runs, so no trajectory has to be stored.
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -50,7 +50,7 @@ struct Metrics {
 MetricsSetup metrics_setup(double h, double horizon, std::optional<double> step_delta,
                            MetricMask wanted = kEveryMetric);
 
-// SPEC §4's metrics from the sums: rmse, the steady-state mean, settling time, overshoot.
+// docs/model.md §7's metrics from the sums: rmse, the steady-state mean, settling time, overshoot.
 // Metrics outside setup.wanted are left 0 (null for settling time and overshoot).
 Metrics finish_metrics(const MetricSums& sums, const MetricsSetup& setup);
 

@@ -1,5 +1,5 @@
 #pragma once
-// The online sums behind the metrics of SPEC §4, written once for any lane pack
+// The online sums behind the metrics of docs/model.md §7, written once for any lane pack
 // (core/lanes.hpp). MetricsAccumulator (core/metrics.hpp) is the scalar instance; the batched
 // rollout runs the same code on W lanes, so both sum in the same order and agree bit for bit.
 #include <cstdint>
@@ -38,7 +38,7 @@ struct MetricsSetup {
     double band;            // 0.02·|Δ|
     double excursion_sign;  // sign(Δ)
     double abs_delta;       // |Δ|
-    MetricMask wanted;      // the metrics to sum; a cost needs only its own (SPEC §5)
+    MetricMask wanted;      // the metrics to sum; a cost needs only its own (docs/model.md §8)
 };
 
 // One rollout's sums, before the divisions of finish_metrics (core/metrics.hpp).
@@ -54,7 +54,7 @@ struct MetricSums {
 namespace simd {
 inline namespace PENDULUM_SIMD_TARGET {
 
-// Feeds on samples k = 0..N in order (SPEC §4 literally: trapezoid T(y) = Σ_{k<N} h·(y_k +
+// Feeds on samples k = 0..N in order (docs/model.md §7 literally: trapezoid T(y) = Σ_{k<N} h·(y_k +
 // y_{k+1})/2 accumulated in k order). t and θd are the same for every lane.
 template <class L>
 class BasicMetricsAccumulator {

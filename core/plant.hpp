@@ -1,5 +1,5 @@
 #pragma once
-// The single-axis propeller pendulum (paper eq. 1, 2, 4; SPEC §1).
+// The single-axis propeller pendulum (paper eq. 1, 2, 4; docs/model.md §1).
 #include <cmath>
 
 namespace pendulum {
@@ -14,7 +14,7 @@ struct PlantParams {
     double km = 0.0296;  // N·m/V, motor constant
 };
 
-// Multiplicative factors on the plant parameters (a plant variant, SPEC §5).
+// Multiplicative factors on the plant parameters (a plant variant, docs/model.md §1.3).
 struct PlantFactors {
     double m = 1, d = 1, J = 1, g = 1, C = 1, km = 1;
 };
@@ -23,7 +23,7 @@ inline PlantParams apply_factors(const PlantParams& p, const PlantFactors& f) {
     return {p.m * f.m, p.d * f.d, p.J * f.J, p.g * f.g, p.C * f.C, p.km * f.km};
 }
 
-// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ) / J, evaluated left to right as SPEC §3 pins it.
+// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ) / J, evaluated left to right as docs/model.md §1.1 pins it.
 // The product m·d·g is formed once; (m·d)·g is the left-to-right order, so the bits are those
 // of the formula written out.
 struct PlantDynamics {

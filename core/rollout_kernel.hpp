@@ -1,8 +1,9 @@
 #pragma once
-// The zoh rollout (SPEC §2-3), written once for any lane pack (core/lanes.hpp). `rollout` runs
-// it with the scalar pack, the batched path (core/batch_rollout.hpp) with W lanes in lockstep,
-// each lane a (gain vector, simulated plant) pair. Both evaluate every formula in the order
-// SPEC §3 writes it, with the same sine, so a lane computes the bits `rollout` computes.
+// The zoh rollout (docs/model.md §3, §5.2), written once for any lane pack (core/lanes.hpp).
+// `rollout` runs it with the scalar pack, the batched path (core/batch_rollout.hpp) with W lanes in
+// lockstep, each lane a (gain vector, simulated plant) pair. Both evaluate every formula in the
+// order docs/model.md writes it, with the same sine, so a lane computes the bits `rollout`
+// computes.
 //
 // This header is compiled into the target-specific kernel translation units, so it sees the
 // scenario only through the plain structs below (see core/lanes.hpp on multi-target builds);
@@ -16,7 +17,7 @@
 
 namespace pendulum {
 
-// θd(t) (SPEC §5): a step holds `value`; a sine is offset + amplitude·sin(omega·t).
+// θd(t) (docs/model.md §2.1): a step holds `value`; a sine is offset + amplitude·sin(omega·t).
 struct ReferenceTerm {
     bool is_step;
     double value, offset, amplitude, omega;  // omega = (2π)·F
@@ -58,7 +59,7 @@ struct LaneOutcome {
 namespace simd {
 inline namespace PENDULUM_SIMD_TARGET {
 
-inline constexpr double kDivergenceAngle = 1000.0;  // rad, SPEC §3
+inline constexpr double kDivergenceAngle = 1000.0;  // rad, docs/model.md §6
 
 struct RefSample {
     double th, thd, thdd;  // θd, θ̇d, θ̈d
@@ -113,8 +114,8 @@ struct LanePacks {
     }
 };
 
-// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (SPEC §3), with sin θ supplied so the law
-// and the plant share one sine per stage.
+// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (docs/model.md §1.1), with sin θ supplied so
+// the law and the plant share one sine per stage.
 template <class L>
 PENDULUM_SIMD_INLINE typename L::D plant_acceleration(const LanePacks<L>& p,
                                                       typename L::D sin_theta, typename L::D omega,
@@ -127,7 +128,7 @@ struct ControlOutput {
     typename L::D u, s, e;
 };
 
-// eq. 5-12, 20-31 as SPEC §2 writes them, evaluated left to right; u clipped to ±u_max.
+// eq. 5-12, 20-31 as docs/model.md §3 writes them, evaluated left to right; u clipped to ±u_max.
 template <class L, ControllerKind K>
 PENDULUM_SIMD_INLINE ControlOutput<L> control_law(const RolloutSetup& setup, const LanePacks<L>& p,
                                                   typename L::D theta, typename L::D omega,
@@ -152,8 +153,8 @@ PENDULUM_SIMD_INLINE ControlOutput<L> control_law(const RolloutSetup& setup, con
     return {u, s, e};
 }
 
-// SPEC §3's divergence test, inverted: θ and θ̇ finite and |θ| ≤ 1000 (|θ| ≤ 1000 is false for
-// NaN and ±∞ too).
+// docs/model.md §6's divergence test, inverted: θ and θ̇ finite and |θ| ≤ 1000 (|θ| ≤ 1000 is false
+// for NaN and ±∞ too).
 template <class L>
 PENDULUM_SIMD_INLINE typename L::M inside_finite_box(typename L::D theta, typename L::D omega) {
     return L::mask_and(abs<L>(theta) <= L::splat(kDivergenceAngle), is_finite<L>(omega));
@@ -168,8 +169,8 @@ struct NoSampleObserver {
 template <class Observer>
 inline constexpr bool kObserves = !std::is_same_v<std::remove_cvref_t<Observer>, NoSampleObserver>;
 
-// zoh: the controller samples at t_k and holds u over [t_k, t_k + h) (SPEC §3). Rolls out
-// L::width lanes in lockstep until k = N or every lane has diverged. A lane that diverges is
+// zoh: the controller samples at t_k and holds u over [t_k, t_k + h) (docs/model.md §5.2). Rolls
+// out L::width lanes in lockstep until k = N or every lane has diverged. A lane that diverges is
 // recorded and parked on the initial state: its later values are never used, and parking keeps
 // NaN or huge angles out of the sine's slow path. `observe(k, t, θ, θ̇, r, control, z, φ̂)` sees
 // every sample, before the step that follows it.

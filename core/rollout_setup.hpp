@@ -28,8 +28,8 @@ class RolloutProblem {
     RolloutSetup setup_;
 };
 
-// One lane: the law's view of `gains` (with the nominal plant's J, SPEC §2) and the plant that
-// moves.
+// One lane: the law's view of `gains` (with the nominal plant's J, docs/model.md §3.1) and the
+// plant that moves.
 LaneSpec lane_spec(const Scenario& scenario, std::span<const double> gains,
                    const PlantParams& simulated);
 

@@ -169,7 +169,8 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
         bool any_positive = false;
         for (auto it = cost.begin(); it != cost.end(); ++it) {
             const auto metric = parse_metric(it.key());
-            if (!metric) rc.fail(rc.field(it.key()), "unknown metric (see SPEC §4 for the names)");
+            if (!metric)
+                rc.fail(rc.field(it.key()), "unknown metric (docs/model.md §7 lists the names)");
             if (*metric == Metric::settling_time)
                 rc.fail(rc.field(it.key()), "settling_time cannot be a cost term (it may be null)");
             if (*metric == Metric::overshoot_pct) {

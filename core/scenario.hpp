@@ -1,5 +1,5 @@
 #pragma once
-// Scenario files (SPEC §5): loading and strict validation. Unknown keys are errors.
+// Scenario files (docs/scenarios.md): loading and strict validation. Unknown keys are errors.
 #include <cstdint>
 #include <optional>
 #include <string>

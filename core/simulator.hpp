@@ -1,5 +1,5 @@
 #pragma once
-// Closed-loop rollouts (SPEC §3) and the scenario cost over plant variants (SPEC §5).
+// Closed-loop rollouts (docs/model.md §5) and the scenario cost over plant variants (§8).
 #include <optional>
 #include <span>
 #include <vector>
@@ -30,7 +30,7 @@ RolloutResult rollout(const Scenario& scenario, ControllerKind controller,
                       std::span<const double> gains, const PlantParams& simulated,
                       std::vector<TrajectorySample>* trajectory = nullptr);
 
-// Σ weight·metric in the scenario's order (SPEC §5).
+// Σ weight·metric in the scenario's order (docs/model.md §8).
 double weighted_cost(const Scenario& scenario, const Metrics& metrics);
 
 // The metrics weighted_cost reads: all a rollout must sum for the cost alone.

@@ -1,8 +1,8 @@
 #pragma once
 // The project's sine and cosine, written once for any lane pack (core/lanes.hpp), so that the
 // scalar and the batched rollouts take the same sine of the same argument and agree bit for bit
-// (SPEC §8). libm's sin is a scalar call, and it dominated the scalar rollout (four per plant
-// step); this one vectorises.
+// (docs/model.md §9.2). libm's sin is a scalar call, and it dominated the scalar rollout (four per
+// plant step); this one vectorises.
 //
 // Algorithm (fdlibm's, as in FreeBSD's msun): x = n·(π/2) + y with one Cody–Waite step, then
 // fdlibm's minimax kernels for sin and cos on |y| ≤ π/4, and the quadrant n mod 4. Accuracy:

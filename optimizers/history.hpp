@@ -1,5 +1,6 @@
 #pragma once
-// Convergence history export (SPEC §6): iteration,evaluations,wall_time_s,best_cost,<names...>.
+// Convergence history export (docs/optimisation.md §7):
+// iteration,evaluations,wall_time_s,best_cost,<names...>.
 #include <string>
 
 #include "optimizers/optimizer.hpp"

@@ -31,7 +31,7 @@ struct Problem {
     void validate() const;
 };
 
-// Stopping rules shared by every algorithm (SPEC §6).
+// Stopping rules shared by every algorithm (docs/optimisation.md §2).
 struct Budget {
     std::optional<std::uint64_t> max_evals;  // hard cap; default: the algorithm's own
     std::optional<double> time_limit_s;      // no new evaluation starts after this
@@ -41,7 +41,7 @@ struct Budget {
 enum class StopReason { max_evals, time_limit, target, converged, interrupted };
 std::string_view stop_reason_name(StopReason r);
 
-// One row per iteration (per evaluation for one-point methods), SPEC §6.
+// One row per iteration (per evaluation for one-point methods), docs/optimisation.md §7.
 struct HistoryRow {
     std::uint64_t iteration = 0;
     std::uint64_t evaluations = 0;

@@ -1,6 +1,6 @@
 #pragma once
-// Generational particle swarm optimisation (paper eq. 34-35; SPEC §6): the whole swarm is one
-// batch, so the cost engine evaluates it in parallel.
+// Generational particle swarm optimisation (paper eq. 34-35; docs/optimisation.md §4): the whole
+// swarm is one batch, so the cost engine evaluates it in parallel.
 #include "optimizers/optimizer.hpp"
 
 namespace opt {

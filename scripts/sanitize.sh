@@ -10,7 +10,7 @@
 # the script exits non-zero. The test programs start the sanitized simulate/tuner/compare, which
 # inherit the same options: a report in a child shows up as its exit code and on its stderr.
 #
-# Left out of the sanitizer passes (they run in the normal build): the pure-Python SPEC reference
+# Left out of the sanitizer passes (they run in the normal build): the pure-Python model reference
 # check (label "reference": hundreds of simulate runs, it tests numbers, not memory) and the
 # headless-browser dashboard test (Chromium, minutes under a sanitizer). Extra ctest arguments can
 # be given in SANITIZE_CTEST_ARGS, e.g. SANITIZE_CTEST_ARGS="-R CliSignals".

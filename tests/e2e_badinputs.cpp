@@ -1,5 +1,5 @@
-// A table of bad inputs for simulate, tuner and compare (SPEC §7, the reliability issue): each
-// must give exit 2, exactly one line on stderr that names the flag and the field, nothing on
+// A table of bad inputs for simulate, tuner and compare (docs/cli.md §1, the reliability issue):
+// each must give exit 2, exactly one line on stderr that names the flag and the field, nothing on
 // stdout, and no output file at all: every --trajectory / --history / --out / --write-baseline
 // points into an empty folder that must still be empty afterwards (not even a *.tmp.* file).
 // Then the extreme-but-valid inputs (huge gains, tiny dt, instant divergence): exit 0, the

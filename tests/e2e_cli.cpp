@@ -1,4 +1,4 @@
-// End-to-end tests of build/bin/simulate and build/bin/tuner against SPEC §7: exit codes, one
+// End-to-end tests of build/bin/simulate and build/bin/tuner against docs/cli.md: exit codes, one
 // stderr line naming the flag/file/field on errors, and the JSON/CSV outputs on success.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -47,8 +47,8 @@ std::string describe(const e2e::Run& r) {
                        r.err);
 }
 
-// SPEC §7: bad usage or bad input → exit 2, one line on stderr naming the flag/file/field, no
-// stdout.
+// docs/cli.md §1: bad usage or bad input → exit 2, one line on stderr naming the flag/file/field,
+// no stdout.
 void expect_usage_error(const e2e::Run& r, std::initializer_list<std::string> fragments) {
     EXPECT_EQ(r.exit_code, 2) << describe(r);
     EXPECT_EQ(r.out, "") << describe(r);
@@ -262,7 +262,7 @@ TEST(CliSimulateErrors, NumberOverflowInScenarioIsBadInput) {
     // BUG: core/scenario.cpp:185-190 catches only nlohmann::parse_error; "dt": 1e400 raises
     // nlohmann's out_of_range.406, which reaches run_guarded as a plain std::exception: exit 1,
     // "simulate: failure: [json.exception.out_of_range.406] number overflow parsing '1e400'",
-    // without the file name. SPEC §7 wants exit 2 and a message naming the file.
+    // without the file name. docs/cli.md §1 wants exit 2 and a message naming the file.
     const Tmp t;
     const std::string path =
         t.write("inf.json",
@@ -428,7 +428,7 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
                       U = column(csv, "u"), S = column(csv, "s"), Z = column(csv, "z"),
                       PH = column(csv, "phihat");
     const double h = 0.001;
-    // t_k = k·h computed as a product, not accumulated (SPEC §3).
+    // t_k = k·h computed as a product, not accumulated (docs/model.md §2.3).
     for (std::size_t k = 0; k < csv.rows.size(); ++k)
         ASSERT_EQ(csv.rows[k][T], static_cast<double>(k) * h) << "k=" << k;
     EXPECT_EQ(csv.rows.back()[T], 5.0);
@@ -472,7 +472,8 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
     EXPECT_NEAR(r1[S], s1, 1e-12 * std::abs(s1));
     EXPECT_NEAR(r1[U], u1, 1e-12 * std::abs(u1));
 
-    // The metrics recomputed from the trajectory agree with --json (SPEC §4 trapezoid, k order).
+    // The metrics recomputed from the trajectory agree with --json (docs/model.md §7 trapezoid, k
+    // order).
     double itae = 0, chattering = 0, peak = 0;
     for (std::size_t k = 0; k + 1 < csv.rows.size(); ++k) {
         const auto& a = csv.rows[k];
@@ -685,8 +686,8 @@ TEST(CliTuner, PsoJsonHistoryAndResimulation) {
     }
     const double best_cost = j["best_cost"].get<double>();
 
-    // History CSV: SPEC §6 columns, one row per iteration (300 / 30 = 10), best_cost never
-    // increases.
+    // History CSV: docs/optimisation.md §7 columns, one row per iteration (300 / 30 = 10),
+    // best_cost never increases.
     ASSERT_TRUE(e2e::exists(history));
     const Csv csv = read_csv(e2e::read_file(history));
     EXPECT_EQ(csv.header, (std::vector<std::string>{"iteration", "evaluations", "wall_time_s",
@@ -726,7 +727,7 @@ TEST(CliTuner, ThreadCountDoesNotChangeTheResult) {
     EXPECT_EQ(j1["best_gains"], j2["best_gains"]);
     EXPECT_EQ(j1["best_cost"], j2["best_cost"]);
     EXPECT_EQ(j1["evaluations"], j2["evaluations"]);
-    // The whole history, wall times aside, is bit-identical (SPEC §6).
+    // The whole history, wall times aside, is bit-identical (docs/optimisation.md §3).
     const Csv c1 = read_csv(e2e::read_file(t.path("h1.csv"))),
               c2 = read_csv(e2e::read_file(t.path("h2.csv")));
     ASSERT_EQ(c1.raw.size(), c2.raw.size());
@@ -891,8 +892,9 @@ TEST(CliRobustness, OddArgumentsNeverCrash) {
     }
 }
 
-// A scenario whose cost overflows double precision without any plant diverging (SPEC allows any
-// finite weight): the cost is reported as null, not as a number, and not as a divergence.
+// A scenario whose cost overflows double precision without any plant diverging (any finite
+// weight is allowed, docs/scenarios.md §3): the cost is reported as null, not as a number, and not
+// as a divergence.
 TEST(CliOverflow, CostThatOverflowsIsNullAndNamedNotADivergence) {
     const std::string dir = e2e::temp_dir();
     auto s = nlohmann::json::parse(

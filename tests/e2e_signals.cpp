@@ -96,8 +96,8 @@ e2e::Finished interrupt(const std::string& program, const std::vector<std::strin
     return r;
 }
 
-// The history CSV is whole: SPEC §6 header, every row parses, the file ends with a newline,
-// best_cost never increases, and the last row is the run's result.
+// The history CSV is whole: docs/optimisation.md §7 header, every row parses, the file ends with a
+// newline, best_cost never increases, and the last row is the run's result.
 void check_history(const std::string& path, const Json& result) {
     ASSERT_TRUE(e2e::exists(path)) << path;
     const std::string text = e2e::read_file(path);

@@ -1,7 +1,7 @@
 // The batched rollout against the scalar one: the same kernel at two widths, so every result must
-// be bit-identical (SPEC §8's "two paths of one program", at its strictest), on every canonical
-// scenario, at the paper's gains and at seeded random gains, on every instruction set this CPU
-// runs. Also the project's sine against libm, and the cost engine's determinism.
+// be bit-identical (docs/model.md §9.3's "two paths of one program", at its strictest), on every
+// canonical scenario, at the paper's gains and at seeded random gains, on every instruction set
+// this CPU runs. Also the project's sine against libm, and the cost engine's determinism.
 #include <gtest/gtest.h>
 
 #include <cmath>

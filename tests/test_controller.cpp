@@ -1,4 +1,4 @@
-// The controller catalogue against SPEC §2, value by value.
+// The controller catalogue against docs/model.md §3.8, value by value.
 #include <gtest/gtest.h>
 
 #include <cmath>

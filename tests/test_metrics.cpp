@@ -1,4 +1,4 @@
-// Metrics (SPEC §4) on signals whose values can be computed by hand.
+// Metrics (docs/model.md §7) on signals whose values can be computed by hand.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,7 +1,7 @@
-// The shared stopping rules and history of SPEC §6, checked by counting and timing what the
-// objective is actually given: max_evals is a hard cap, time_limit stops starting new
-// evaluations, target stops at the first evaluation at or below it, the cancel flag
-// interrupts, and the history has one row per iteration (PSO) or per evaluation (NLopt).
+// The shared stopping rules and history of docs/optimisation.md §2 and §7, checked by counting and
+// timing what the objective is actually given: max_evals is a hard cap, time_limit stops starting
+// new evaluations, target stops at the first evaluation at or below it, the cancel flag interrupts,
+// and the history has one row per iteration (PSO) or per evaluation (NLopt).
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,7 +1,8 @@
-// SPEC §6 "Seeded": the same algorithm, seed, problem and budget give bit-identical best gains,
-// best cost and history (wall times aside) whatever the number of threads. The objective
-// here evaluates its batch on 1, 2 or 3 std::threads (each writing its own rows by index),
-// and one run happens on a freshly started thread (NLopt keeps its random generator per thread).
+// docs/optimisation.md §3, seeding: the same algorithm, seed, problem and budget give bit-identical
+// best gains, best cost and history (wall times aside) whatever the number of threads. The
+// objective here evaluates its batch on 1, 2 or 3 std::threads (each writing its own rows by
+// index), and one run happens on a freshly started thread (NLopt keeps its random generator per
+// thread).
 #include <gtest/gtest.h>
 
 #include <cmath>

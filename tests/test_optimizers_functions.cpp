@@ -1,5 +1,5 @@
-// Optimisers on textbook functions with known optima (SPEC §6: every algorithm behind one
-// interface). Each optimum is shifted away from the box centre, so an algorithm that merely
+// Optimisers on textbook functions with known optima (docs/optimisation.md: every algorithm behind
+// one interface). Each optimum is shifted away from the box centre, so an algorithm that merely
 // starts at the centre (NLopt's local methods do) does not pass for free.
 //
 // Budgets and tolerances were chosen from a sweep over seeds 1..20 (every case passed for all

@@ -1,6 +1,6 @@
-// PSO rules of SPEC §6, checked on the positions the objective is given: the box, the velocity
-// clamp ±0.2·(ub − lb), the bound rule (onto the bound, that velocity component set to 0),
-// uniform initial positions and velocities, and the presets' constants.
+// PSO rules of docs/optimisation.md §4, checked on the positions the objective is given: the box,
+// the velocity clamp ±0.2·(ub − lb), the bound rule (onto the bound, that velocity component set to
+// 0), uniform initial positions and velocities, and the presets' constants.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,5 +1,6 @@
 // Algorithm names (make_optimizer, list_algorithms), the two-stage "A>B" form, and the history
-// export of SPEC §6 (CSV columns iteration,evaluations,wall_time_s,best_cost,<names>; JSON).
+// export of docs/optimisation.md §7 (CSV columns
+// iteration,evaluations,wall_time_s,best_cost,<names>; JSON).
 #include <gtest/gtest.h>
 
 #include <algorithm>

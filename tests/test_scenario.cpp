@@ -1,6 +1,6 @@
-// Scenario files (SPEC §5): the four shipped scenarios load with exactly the SPEC's values, and
-// every malformed field or unknown key is rejected with an InputError naming the source and the
-// field path.
+// Scenario files (docs/scenarios.md): the four shipped scenarios load with exactly the documented
+// values, and every malformed field or unknown key is rejected with an InputError naming the source
+// and the field path.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -131,7 +131,7 @@ struct TempDir {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
-// The shipped scenarios, field by field against SPEC §5's table.
+// The shipped scenarios, field by field against docs/scenarios.md §4's table.
 
 TEST(ScenarioShipped, PaperNominal) {
     const std::string path = shipped("paper-nominal");
@@ -780,7 +780,7 @@ TEST(ScenarioRanges, CostOvershootWithSineReferenceRejected) {
 }
 
 TEST(ScenarioRanges, CostOvershootWithZeroStepRejected) {
-    // SPEC §4: overshoot_pct is null when Δ = 0, so it cannot be a cost term then.
+    // docs/model.md §7: overshoot_pct is null when Δ = 0, so it cannot be a cost term then.
     Json j = minimal();
     j["reference"] = Json{{"kind", "step"}, {"value", 0.25}};
     j["initial"] = Json{{"theta", 0.25}};

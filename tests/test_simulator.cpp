@@ -1,5 +1,5 @@
 // The closed-loop simulator against analytic facts: RK4's order, equilibria, sliding-mode
-// reaching laws, the sign of the adaptive law (SPEC §1-3).
+// reaching laws, the sign of the adaptive law (docs/model.md §1-6).
 #include <gtest/gtest.h>
 
 #include <cmath>

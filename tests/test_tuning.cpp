@@ -71,9 +71,9 @@ TEST(Tuning, BoundsFlagOverridesPartOfTheBox) {
 }
 
 TEST(Tuning, SensitivityFlagsTheChaoticRidge) {
-    // SPEC §8: the paper's ASTSMC gains on paper-nominal sit where a one-ulp change moves the
-    // cost (the independent reference check classifies that case as sensitive), while STSMC's
-    // paper gains do not.
+    // docs/model.md §9.3: the paper's ASTSMC gains on paper-nominal sit where a one-ulp change
+    // moves the cost (the independent reference check classifies that case as sensitive), while
+    // STSMC's paper gains do not.
     const Scenario s =
         load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
     const auto st = cost_sensitivity(s, ControllerKind::stsmc,

@@ -23,7 +23,7 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
     app.add_option("--bounds", o.bounds_text, "override the tuning box, e.g. c=1:10,k1=0.1:20");
     app.add_option("--history", o.history_path,
                    "write the convergence history (CSV, or JSON for *.json)");
-    app.add_flag("--json", o.json, "print one JSON object (SPEC §7)");
+    app.add_flag("--json", o.json, "print one JSON object (docs/cli.md §3)");
     app.add_flag("--list-algos", o.list_algos, "list the optimiser names and exit");
     add_log_level(app, o.log_level);
     app.add_option("--ioh", o.ioh_dir,

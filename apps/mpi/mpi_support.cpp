@@ -262,7 +262,7 @@ std::vector<double> DistributedEvaluator::evaluate_share(std::span<const double>
                                                          std::size_t count) {
     const auto [begin, end] = share_of(count * engine_.plants(), world_.rank, world_.size);
     const auto per_plant = engine_.evaluate_plant_jobs(gains, count, begin, end);
-    // A diverged plant travels as NaN: a real per-plant cost is never NaN (SPEC §3 makes a
+    // A diverged plant travels as NaN: a real per-plant cost is never NaN (docs/model.md §6 makes a
     // non-finite step a divergence).
     std::vector<double> out(per_plant.size());
     for (std::size_t k = 0; k < out.size(); ++k)

@@ -225,7 +225,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
                      {ControllerKind::astsmc, ControllerKind::stsmc, ControllerKind::smc});
     md +=
         "\nSettling time: 2 % band of the step; steady-state error: mean |e| over the last 0.5 s "
-        "(SPEC §4). "
+        "(docs/model.md §7). "
         "The paper does not state its reference, horizon or load, so its numbers are context, not "
         "a target.\n";
 

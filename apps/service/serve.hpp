@@ -34,8 +34,8 @@ struct RequestError {
 };
 
 // The job fields and their tuner flags; the service accepts exactly these keys.
-//   controller, scenario (a shipped name or an inline SPEC §5 object), algo, seed, max_evals,
-//   time_limit, target, swarm, iterations, bounds ("c=1:10,k1=0.1:20")
+//   controller, scenario (a shipped name or an inline scenario object, docs/scenarios.md), algo,
+//   seed, max_evals, time_limit, target, swarm, iterations, bounds ("c=1:10,k1=0.1:20")
 struct JobRequest {
     app::TuneRequest tune;
     nlohmann::ordered_json normalized;  // what is stored and replayed

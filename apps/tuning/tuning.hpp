@@ -62,7 +62,7 @@ std::unique_ptr<opt::Optimizer> probe_algorithm(const TuneRequest& request);
 void apply_bounds_flag(const std::string& flag, const std::string& text, ControllerKind controller,
                        std::vector<double>& lower, std::vector<double>& upper);
 
-// A Problem whose batch objective is the engine (penalty for divergence, SPEC §3).
+// A Problem whose batch objective is the engine (penalty for divergence, docs/model.md §6).
 opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower,
                           const std::vector<double>& upper);
 
@@ -78,11 +78,11 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
                        const std::atomic<bool>* cancel = nullptr, bool with_sensitivity = true,
                        const TuningHooks& hooks = {});
 
-// SPEC §8: how fragile the optimum is (gain nudges of 1e-9 relative, and dt/2).
+// docs/optimisation.md §8: how fragile the optimum is (gain nudges of 1e-9 relative, and dt/2).
 Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller,
                              const std::vector<double>& gains);
 
-// The object `tuner --json` prints (SPEC §7), plus the best gains' metrics and sensitivity.
+// The object `tuner --json` prints (docs/cli.md §3), plus the best gains' metrics and sensitivity.
 nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOutcome& outcome,
                                         const std::optional<std::string>& history_path);
 

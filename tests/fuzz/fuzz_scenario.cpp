@@ -42,7 +42,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         return 0;
     }
 
-    // What the validator promises (SPEC §5) for every scenario it accepts.
+    // What the validator promises (docs/scenarios.md §3) for every scenario it accepts.
     check(!s.name.empty());
     check(std::isfinite(s.dt) && s.dt > 0);
     check(std::isfinite(s.horizon) && s.horizon > 0 && s.dt <= s.horizon);

@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""Cross-check the C++ `simulate` binary against spec_reference.py (SPEC sections 7 and 8).
+"""Cross-check the C++ `simulate` binary against spec_reference.py (docs/cli.md §2 and docs/model.md §9.3).
 
     check_simulate.py --simulate build/bin/simulate --scenarios data/scenarios [--cases N] [--seed S]
 
 Cases: the four canonical scenarios x {smc, stsmc, astsmc} x {zoh, continuous} x
 {paper Table 3 gains, N seeded random gain vectors in the default bounds}.
 
-Each case is classified per SPEC section 8 with the reference alone:
+Each case is classified per docs/model.md §9.3 with the reference alone:
   insensitive  neither reassociating the RK4 sum nor a one-ulp upward nudge of any single gain
                moves the reference cost by more than 1e-9 relative (or changes divergence);
                then cost and every metric must agree to 1e-6 relative (absolute floor 1e-12),
@@ -30,7 +30,7 @@ import spec_reference as ref  # noqa: E402
 SCENARIOS = ("paper-nominal", "paper-load", "tracking", "hardware-robust")
 CONTROLLERS = ("smc", "stsmc", "astsmc")
 MODES = ("zoh", "continuous")
-SENS_TOL = 1e-9     # SPEC section 8 classification threshold
+SENS_TOL = 1e-9     # docs/model.md §9.3 classification threshold
 TIGHT_TOL = 1e-6    # insensitive cases
 LOOSE_TOL = 0.05    # sensitive cases (cost only)
 ABS_FLOOR = 1e-12   # differences below this count as 0 (values near 0)
@@ -52,7 +52,7 @@ def rel_diff(a, b):
 
 
 def is_sensitive(sc, controller, gains, cost):
-    """SPEC section 8 classification, short-circuiting at the first witness.
+    """docs/model.md §9.3 classification, short-circuiting at the first witness.
     Returns (sensitive, reason)."""
     r = ref.evaluate(sc, controller, gains, reassociate=True, cost_only=True)["cost"]
     if rel_diff(r, cost) > SENS_TOL:

@@ -1,18 +1,19 @@
 #!/usr/bin/env python3
-"""Independent pure-Python reference implementation of /work/shared/SPEC.md (sections 1-5, 7, 8).
+"""Independent pure-Python reference implementation of the model reference: docs/model.md and
+docs/scenarios.md, with the output of docs/cli.md §2.
 
-Written from the SPEC alone (no C++ was read). Standard library only.
+Written from the contract alone (the text docs/ holds; no C++ was read). Standard library only.
 
-CLI (mirrors `simulate --json`, SPEC section 7):
+CLI (mirrors `simulate --json`, docs/cli.md §2):
     spec_reference.py --controller smc|stsmc|astsmc --gains G1,G2,.. --scenario FILE
                       [--mode zoh|continuous] [--reassociate]
 
-Arithmetic convention (SPEC section 3, "reference arithmetic"): every formula is evaluated as
-the SPEC writes it, strictly left to right, with the usual precedence (products before sums,
+Arithmetic convention (docs/model.md §9.1, "reference arithmetic"): every formula is evaluated as
+the model reference writes it, strictly left to right, with the usual precedence (products before sums,
 powers before products).  Python floats are IEEE doubles and CPython never fuses multiply-adds,
 so this is the "-ffp-contract=off" arithmetic.  Constants such as C/J or (m*d)*g/J are hoisted
 out of the loops; that does not change any bit because the same operation is done on the same
-operands.  Comments marked "SPEC:" name an interpretation.
+operands.  Comments marked "model:" name an interpretation.
 """
 import argparse
 import json
@@ -22,10 +23,10 @@ import sys
 METRIC_NAMES = ("itae", "iae", "ise", "itse", "rmse", "steady_state_error_deg",
                 "settling_time", "overshoot_pct", "chattering", "control_energy", "peak_u")
 
-# SPEC section 1, Table 2.
+# docs/model.md §1.2, the paper's Table 2.
 TABLE2 = {"m": 0.36, "d": 0.03, "J": 0.0106, "g": 9.81, "C": 0.0076, "km": 0.0296}
 
-# SPEC section 2: gain names, default bounds, paper's Table 3 gains.
+# docs/model.md §3.8: gain names, default bounds, paper's Table 3 gains.
 GAIN_NAMES = {"smc": ("c", "k"), "stsmc": ("c", "k1", "k2"), "astsmc": ("c", "k3", "k4", "n")}
 DEFAULT_BOUNDS = {
     "smc": [(0.1, 20.0), (0.1, 50.0)],
@@ -35,18 +36,18 @@ DEFAULT_BOUNDS = {
 PAPER_GAINS = {"smc": [9.9379, 37.1658], "stsmc": [6.8089, 4.9999, 3.7992],
                "astsmc": [18.0941, 47.4657, 17.1689, 0.0009]}
 
-TWO_PI = 2 * math.pi          # SPEC: "2*pi*F" is evaluated as (2*pi)*F
-RAD2DEG = 180 / math.pi       # SPEC: degrees = (mean |e|) * (180/pi)
+TWO_PI = 2 * math.pi          # model: "2*pi*F" is evaluated as (2*pi)*F
+RAD2DEG = 180 / math.pi       # model: degrees = (mean |e|) * (180/pi)
 
 
 def sgn(x):
-    """sgn(0) = 0 (SPEC section 2). NaN maps to 0 as (x>0)-(x<0) would."""
+    """sgn(0) = 0 (docs/model.md §3.1). NaN maps to 0 as (x>0)-(x<0) would."""
     return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
 
 
 # --------------------------------------------------------------------------- scenario
 def load_scenario(src, mode=None):
-    """Scenario dict with SPEC section 5 defaults filled in (no validation: files assumed valid).
+    """Scenario dict with docs/scenarios.md §2 defaults filled in (no validation: files assumed valid).
 
     `src` is a path or an already-parsed dict; `mode` overrides the scenario's mode."""
     if isinstance(src, str):
@@ -106,7 +107,7 @@ def make_disturbance(items):
     def phi(t):
         p = 0.0
         for kind, t0, a, w in terms:
-            if t >= t0:                       # SPEC: "for t >= t0" (inclusive)
+            if t >= t0:                       # model: "for t >= t0" (inclusive)
                 p = p + (a if kind == "step" else a * math.sin(w * t))   # A*sin(((2*pi)*F)*t)
         return p
     return phi
@@ -162,7 +163,7 @@ def make_law(controller, gains, P, ref, u_max):
         def law(th, om, z, ph, t):
             v, s, e, sg = v_of(th, om, z, ph, t)
             u = J_km * v
-            # SPEC: clip after the law, no anti-windup
+            # model: clip after the law, no anti-windup
             u = u_max if u > u_max else (lo if u < lo else u)
             return u, s, e, sg
     return law
@@ -171,7 +172,7 @@ def make_law(controller, gains, P, ref, u_max):
 # --------------------------------------------------------------------------- rollout
 def rollout(sc, controller, gains, factors=None, reassociate=False):
     """Simulate one plant (nominal plant times `factors`).  Returns (e_list, u_list) or None
-    if diverged (SPEC section 3)."""
+    if diverged (docs/model.md §6)."""
     Pn = sc["plant"]
     Ps = dict(Pn)
     for key, f in (factors or {}).items():
@@ -199,7 +200,7 @@ def rollout(sc, controller, gains, factors=None, reassociate=False):
     es, us = [], []
 
     def upd(x, a, b, c, d):
-        """RK4 combination; --reassociate moves h/6 (SPEC section 8)."""
+        """RK4 combination; --reassociate moves h/6 (docs/model.md §9.3)."""
         if reassociate:
             return x + (h * (((a + 2 * b) + 2 * c) + d)) / 6
         return x + h6 * (((a + 2 * b) + 2 * c) + d)
@@ -253,7 +254,7 @@ def rollout(sc, controller, gains, factors=None, reassociate=False):
 
 # --------------------------------------------------------------------------- metrics
 def metrics(sc, es, us):
-    """SPEC section 4, over samples k = 0..N."""
+    """docs/model.md §7, over samples k = 0..N."""
     h = sc["dt"]
     N = len(es) - 1
     ts = [k * h for k in range(N + 1)]
@@ -270,7 +271,7 @@ def metrics(sc, es, us):
         "itae": trap([t * a for t, a in zip(ts, ae)]),
         "iae": trap(ae),
         "ise": trap(e2),
-        "itse": trap([t * q for t, q in zip(ts, e2)]),   # SPEC: t*e^2 read as t*(e*e)
+        "itse": trap([t * q for t, q in zip(ts, e2)]),   # model: t*e^2 read as t*(e*e)
     }
     acc = 0.0
     for q in e2:
@@ -322,7 +323,7 @@ def weighted(cost_w, m):
     acc = 0.0
     for name, w in cost_w.items():
         v = m[name]
-        # SPEC gap: overshoot_pct is null when Delta = 0; we count it as 0 then.
+        # model gap: overshoot_pct is null when Delta = 0; we count it as 0 then.
         acc = acc + float(w) * (0.0 if v is None else v)
     return acc
 
@@ -355,7 +356,7 @@ def evaluate(sc, controller, gains, reassociate=False, cost_only=False):
     if not cost_only and variants:
         r = rollout(sc, controller, gains, None, reassociate)
         nominal = None if r is None else metrics(sc, *r)
-    # SPEC: "diverged" is the scenario's flag (any simulated plant); with variants the nominal
+    # model: "diverged" is the scenario's flag (any simulated plant); with variants the nominal
     # plant can diverge on its own, which only nulls the metrics.
     return {"cost": cost, "diverged": diverged, "metrics": None if cost_only else nominal}
 
