@@ -22,8 +22,9 @@ if(E2E_TEST_SOURCES)
   gtest_discover_tests(e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS e2e)
 endif()
 
-# An independent implementation of docs/model.md and docs/scenarios.md in pure Python checks the C++ simulator on every
-# canonical scenario, controller and mode (docs/model.md §9.3's tolerance classes).
+# An independent implementation of docs/model.md and docs/scenarios.md in pure Python checks the
+# C++ simulator on every canonical scenario, controller and mode (docs/model.md §9.3's tolerance
+# classes).
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_FOUND)
   add_test(NAME spec_reference_crosscheck
