@@ -10,7 +10,10 @@ add_library(tuner_core
   atomic_file.cpp
   json_reader.cpp
 )
-target_include_directories(tuner_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tuner_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+
+# The version, from project(VERSION) alone: core/version.hpp is generated into the build folder.
+configure_file(version.hpp.in ${PROJECT_BINARY_DIR}/generated/core/version.hpp @ONLY)
 target_link_libraries(tuner_core
   PUBLIC TBB::tbb fmt::fmt
   PRIVATE nlohmann_json::nlohmann_json Eigen3::Eigen)

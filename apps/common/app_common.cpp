@@ -12,6 +12,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
+#include "core/version.hpp"
 
 #ifndef TUNER_SOURCE_DIR
 #define TUNER_SOURCE_DIR "."
@@ -69,6 +70,9 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
                 const std::function<int()>& body) {
     std::string line;
     int code = kExitOk;
+    // --version for every program, from project(VERSION) (core/version.hpp).
+    app.set_version_flag("--version", fmt::format("{} (pendulum-tuner) {}", program, kVersion),
+                         "print the version and exit");
     try {
         try {
             app.parse(argc, argv);
@@ -78,8 +82,8 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
         } catch (const CLI::CallForAllHelp&) {
             std::fputs(app.help("", CLI::AppFormatMode::All).c_str(), stdout);
             return kExitOk;
-        } catch (const CLI::CallForVersion&) {
-            std::fputs("0.1.0\n", stdout);
+        } catch (const CLI::CallForVersion& e) {
+            std::printf("%s\n", e.what());
             return kExitOk;
         } catch (const CLI::ParseError& e) {
             throw UsageError("", fmt::format("{} (see {} --help)", one_line(e.what()), program));

@@ -27,6 +27,7 @@
 #include "apps/common/app_common.hpp"
 #include "apps/service/serve_store.hpp"
 #include "core/errors.hpp"
+#include "core/version.hpp"
 #include "optimizers/history.hpp"
 
 namespace pendulum::serve {
@@ -814,7 +815,7 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
     svr.Get("/v1/health", guarded([&](const httplib::Request&, httplib::Response& res) {
                 send_json(res, 200,
                           ojson{{"status", "ok"},
-                                {"version", "0.1.0"},
+                                {"version", kVersion},
                                 {"workers", options.workers},
                                 {"queue_limit", options.queue_limit},
                                 {"queued", service.queued()},
