@@ -60,3 +60,6 @@ if(TUNER_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# cmake --install: programs, data, suites, dashboard, docs, and the libraries' CMake package.
+include(cmake/Install.cmake)

@@ -10,13 +10,18 @@ add_library(tuner_core
   atomic_file.cpp
   json_reader.cpp
 )
-target_include_directories(tuner_core PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+target_include_directories(tuner_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
+  $<INSTALL_INTERFACE:include/pendulum_tuner>)
+# Whoever includes these headers must not fuse multiply-adds either (docs/model.md §9.1): the
+# rule travels with the target, also to users of the installed package (cmake/Install.cmake).
+target_compile_options(tuner_core INTERFACE -ffp-contract=off)
 
 # The version, from project(VERSION) alone: core/version.hpp is generated into the build folder.
 configure_file(version.hpp.in ${PROJECT_BINARY_DIR}/generated/core/version.hpp @ONLY)
 target_link_libraries(tuner_core
-  PUBLIC TBB::tbb fmt::fmt
-  PRIVATE nlohmann_json::nlohmann_json Eigen3::Eigen)
+  PUBLIC TBB::tbb fmt::fmt nlohmann_json::nlohmann_json  # json_reader.hpp includes nlohmann
+  PRIVATE Eigen3::Eigen)
 
 # The batched rollout kernel once more for AVX2, chosen at run time (core/batch_rollout.cpp), so
 # the build itself needs no AVX2. -mavx2 without -mfma: no fused multiply-adds can appear

@@ -7,7 +7,9 @@ add_library(tuner_optimizers
   history.cpp
   stats.cpp
 )
-target_include_directories(tuner_optimizers PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tuner_optimizers PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                           $<INSTALL_INTERFACE:include/pendulum_tuner>)
+target_compile_options(tuner_optimizers INTERFACE -ffp-contract=off)  # as tuner_core
 target_link_libraries(tuner_optimizers
   PUBLIC fmt::fmt
   PRIVATE NLopt::nlopt Eigen3::Eigen nlohmann_json::nlohmann_json)

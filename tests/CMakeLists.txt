@@ -44,6 +44,19 @@ if(NODE_EXECUTABLE)
   set_tests_properties(serve_dashboard_browser PROPERTIES LABELS e2e TIMEOUT 180 SKIP_RETURN_CODE 77)
 endif()
 
+# The install: `cmake --install` into a staging prefix under the build folder, the prefix moved,
+# the installed simulate run on its installed data, and a consumer project (tests/install/consumer)
+# configured and built against the package and run. Not in the sanitizer and fuzz builds (the
+# consumer would need their flags to link the instrumented libraries).
+if(NOT TUNER_SANITIZE AND NOT TUNER_FUZZ)
+  add_test(NAME install_consumer
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                   -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DSTAGE=${CMAKE_BINARY_DIR}/install-test
+                   -DCXX=${CMAKE_CXX_COMPILER} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
+  set_tests_properties(install_consumer PROPERTIES LABELS install TIMEOUT 300)
+endif()
+
 # The MPI build's tests (-DWITH_MPI=ON): `mpirun -np N tuner|compare` against one process, and the
 # failure protocol. One mpirun at a time (RUN_SERIAL): they oversubscribe the cores already.
 if(WITH_MPI)

@@ -14,8 +14,16 @@
 #include "core/errors.hpp"
 #include "core/version.hpp"
 
+// Baked in by apps/common/CMakeLists.txt: the source tree, the build tree's bin/ folder, and the
+// installed data folder relative to the installed bin/ folder.
 #ifndef TUNER_SOURCE_DIR
 #define TUNER_SOURCE_DIR "."
+#endif
+#ifndef TUNER_BUILD_BIN_DIR
+#define TUNER_BUILD_BIN_DIR ""
+#endif
+#ifndef TUNER_BIN_TO_DATA
+#define TUNER_BIN_TO_DATA "../share/pendulum-tuner"
 #endif
 
 namespace pendulum::app {
@@ -106,16 +114,58 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
     return code;
 }
 
-std::string resolve_data_path(const std::string& relative) {
-    std::error_code ec;
-    if (std::filesystem::exists(relative, ec)) return relative;
-    const auto in_source = std::filesystem::path(TUNER_SOURCE_DIR) / relative;
-    if (std::filesystem::exists(in_source, ec)) return in_source.string();
-    return relative;  // the loader then reports it missing
+namespace {
+
+struct DataLayout {
+    std::filesystem::path root;
+    bool source_tree;
+};
+
+// Decided once, from where the running program is.
+const DataLayout& data_layout() {
+    static const DataLayout layout = [] {
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        const fs::path bin = fs::canonical("/proc/self/exe", ec).parent_path();
+        if (ec) return DataLayout{TUNER_SOURCE_DIR, true};  // no /proc: assume the build tree
+        std::error_code ec2;
+        if (*TUNER_BUILD_BIN_DIR && fs::equivalent(bin, TUNER_BUILD_BIN_DIR, ec2))
+            return DataLayout{TUNER_SOURCE_DIR, true};
+        return DataLayout{(bin / TUNER_BIN_TO_DATA).lexically_normal(), false};
+    }();
+    return layout;
+}
+
+}  // namespace
+
+bool runs_from_build_tree() { return data_layout().source_tree; }
+
+std::string shipped_dir(Shipped what) {
+    const DataLayout& l = data_layout();
+    const char* in_source = "";
+    const char* installed = "";
+    switch (what) {
+        case Shipped::scenarios:
+            in_source = "data/scenarios", installed = "scenarios";
+            break;
+        case Shipped::paper:
+            in_source = "data/paper", installed = "paper";
+            break;
+        case Shipped::baselines:
+            in_source = "data/baselines", installed = "baselines";
+            break;
+        case Shipped::suites:
+            in_source = "benchmarks/suites", installed = "suites";
+            break;
+        case Shipped::web:
+            in_source = "apps/service/web", installed = "web";
+            break;
+    }
+    return (l.root / (l.source_tree ? in_source : installed)).string();
 }
 
 std::string default_scenario_path() {
-    return resolve_data_path("data/scenarios/paper-nominal.json");
+    return shipped_dir(Shipped::scenarios) + "/paper-nominal.json";
 }
 
 Scenario load_scenario_flag(const std::string& flag, const std::string& path) {

@@ -44,10 +44,17 @@ const std::atomic<bool>* cancel_flag();
 int cancel_signal();  // 0 until a signal arrives, then SIGINT or SIGTERM
 int signal_exit_code(int rc);
 
-// Default scenario path: data/scenarios/paper-nominal.json, resolved against the working folder
-// first and then the source tree the binary was built from (so build/bin/tuner works anywhere).
+// The files the project ships. An installed program finds them under its prefix,
+// PREFIX/share/pendulum-tuner/{scenarios,paper,baselines,suites,web}, from its own location
+// (PREFIX/bin), so a moved install still works; a program run from the build tree it was built
+// in reads the source tree's data/, benchmarks/suites and apps/service/web instead.
+enum class Shipped { scenarios, paper, baselines, suites, web };
+std::string shipped_dir(Shipped what);
+// True when the program runs from its build tree (and so reads the source tree).
+bool runs_from_build_tree();
+
+// Default scenario: the shipped paper-nominal.json.
 std::string default_scenario_path();
-std::string resolve_data_path(const std::string& relative);
 
 // Flag-aware wrappers: errors come back as UsageError naming the flag.
 Scenario load_scenario_flag(const std::string& flag, const std::string& path);

@@ -41,7 +41,7 @@ struct PaperTables {
 };
 
 PaperTables load_paper_tables() {
-    const std::string path = resolve_data_path("data/paper/tables.json");
+    const std::string path = shipped_dir(Shipped::paper) + "/tables.json";
     return {parse_strict_json(read_text_file(path, "paper tables file"), path)};
 }
 
@@ -112,7 +112,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         for (ControllerKind c : kControllers) {
             SuiteProblem p;
             p.controller = c;
-            p.scenario_path = resolve_data_path(std::string("data/scenarios/") + sc + ".json");
+            p.scenario_path = shipped_dir(Shipped::scenarios) + "/" + sc + ".json";
             p.scenario = load_scenario(p.scenario_path);
             p.id = p.scenario.name + "/" + std::string(controller_name(c));
             p.lower = controller_info(c).lower;

@@ -488,7 +488,7 @@ struct Asset {
 };
 
 std::map<std::string, Asset> load_assets() {
-    const std::string web = app::resolve_data_path("apps/service/web");
+    const std::string web = app::shipped_dir(app::Shipped::web);
     const std::vector<std::tuple<std::string, std::string, std::string>> files = {
         {"/", "index.html", "text/html; charset=utf-8"},
         {"/assets/app.js", "app.js", "text/javascript; charset=utf-8"},
@@ -585,7 +585,7 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
 
     JobStore store(options.db);
     const std::vector<std::int64_t> queued = store.recover(options.resume);
-    const std::string scenario_dir = app::resolve_data_path("data/scenarios");
+    const std::string scenario_dir = app::shipped_dir(app::Shipped::scenarios);
     Service service(options, store, scenario_dir);
     const auto assets = load_assets();
     const double started = now_s();

@@ -38,7 +38,7 @@ std::uint64_t read_count(const ObjectReader& r, const Json& v, const std::string
 
 std::string resolve_scenario(const std::string& name) {
     if (name.find('/') != std::string::npos || name.ends_with(".json")) return name;
-    return resolve_data_path("data/scenarios/" + name + ".json");
+    return shipped_dir(Shipped::scenarios) + "/" + name + ".json";
 }
 
 }  // namespace
