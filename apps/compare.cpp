@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/common/app_common.hpp"
 #include "apps/cli/compare_options.hpp"
+#include "apps/common/app_common.hpp"
 #include "apps/mpi/mpi_support.hpp"
 #include "apps/suite/suite.hpp"
 #include "core/atomic_file.hpp"
@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
         set_log_level(o.log_level);
         Suite suite;
         try {
-            suite = load_suite(o.suite_path);
+            suite = load_suite(shipped_or_path(Shipped::suites, o.suite_path));
         } catch (const InputError& e) {
             throw UsageError("--suite", e.what());
         }

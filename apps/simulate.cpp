@@ -41,8 +41,7 @@ int main(int argc, char** argv) {
         const SimulateInputs in = parse_simulate_flags(app, o);
         const ControllerKind controller = in.controller;
         const std::vector<double>& gains = in.gains;
-        const std::string& scenario_path = o.scenario_path;
-        const Scenario scenario = load_scenario_flag("--scenario", scenario_path);
+        const Scenario scenario = load_scenario_flag("--scenario", o.scenario_path);
         check_simulate_outputs(o);
 
         const ScenarioEvaluation ev = evaluate_scenario(scenario, controller, gains);
@@ -65,7 +64,7 @@ int main(int argc, char** argv) {
             return kExitOk;
         }
         std::string out;
-        out += fmt::format("scenario    {} ({})\n", scenario.name, scenario_path);
+        out += fmt::format("scenario    {} ({})\n", scenario.name, scenario.source);
         out += fmt::format("controller  {}  {}\n", o.controller, format_gains(controller, gains));
         out += fmt::format("mode        {}, dt {} s, horizon {} s, {} plant(s)\n",
                            mode_name(scenario.mode), scenario.dt, scenario.horizon,

@@ -3,7 +3,9 @@
 
 #include <cstring>
 
+#include "apps/common/app_common.hpp"
 #include "apps/tuning/tuning.hpp"
+#include "core/errors.hpp"
 
 using namespace pendulum;
 using namespace pendulum::app;
@@ -68,6 +70,42 @@ TEST(Tuning, BoundsFlagOverridesPartOfTheBox) {
             EXPECT_GE(row.best_x[j], lo[j]);
             EXPECT_LE(row.best_x[j], hi[j]);
         }
+}
+
+TEST(Tuning, BoundsObjectFormMovesTheSameGainsAsTheTextForm) {
+    std::vector<double> lo_text, hi_text, lo_json, hi_json;
+    apply_bounds_flag("--bounds", "k1=1:10,c=2:3", ControllerKind::stsmc, lo_text, hi_text);
+    apply_bounds_json(nlohmann::ordered_json::parse(R"({"k1": [1, 10], "c": [2, 3]})"), "s.json",
+                      "problems[0].bounds", ControllerKind::stsmc, lo_json, hi_json);
+    EXPECT_EQ(lo_json, (std::vector<double>{2, 1, 0.1}));  // k2 keeps the default box
+    EXPECT_EQ(hi_json, (std::vector<double>{3, 10, 50}));
+    EXPECT_EQ(lo_json, lo_text);
+    EXPECT_EQ(hi_json, hi_text);
+
+    // The same rules, each error naming the field (the JSON form) or the flag (the text form).
+    const auto json_error = [](const char* text) -> std::string {
+        std::vector<double> lo, hi;
+        try {
+            apply_bounds_json(nlohmann::ordered_json::parse(text), "s.json", "bounds",
+                              ControllerKind::stsmc, lo, hi);
+        } catch (const InputError& e) {
+            return e.what();
+        }
+        return "accepted";
+    };
+    EXPECT_EQ(json_error(R"({"zz": [1, 2]})"),
+              "s.json: bounds.zz: 'zz' is not a gain of stsmc (c,k1,k2)");
+    EXPECT_EQ(json_error(R"({"k1": [5, 1]})"),
+              "s.json: bounds.k1: k1: need finite lower < upper, got [5,1]");
+    EXPECT_EQ(json_error(R"({"k1": [1]})"),
+              "s.json: bounds.k1: must be [lower, upper] with lower < upper");
+    EXPECT_EQ(json_error(R"({"k1": "1:2"})"),
+              "s.json: bounds.k1: must be [lower, upper] with lower < upper");
+    EXPECT_EQ(json_error(R"("k1=1:2")"),
+              "s.json: bounds: must be an object {\"GAIN\": [lower, upper], ...}");
+    std::vector<double> lo, hi;
+    EXPECT_THROW(apply_bounds_flag("--bounds", "k1=5:1", ControllerKind::stsmc, lo, hi),
+                 UsageError);
 }
 
 TEST(Tuning, SensitivityFlagsTheChaoticRidge) {

@@ -7,7 +7,7 @@
 namespace pendulum::app {
 
 void add_compare_options(CLI::App& app, CompareOptions& o) {
-    app.add_option("--suite", o.suite_path, "suite JSON file (benchmarks/suites/*.json)")
+    app.add_option("--suite", o.suite_path, "a shipped suite's name (e.g. ci) or a suite JSON file")
         ->required();
     app.add_option("--out", o.out_dir, "output folder")->capture_default_str();
     app.add_option("--threads", o.threads, "runs at once (0: all cores)")

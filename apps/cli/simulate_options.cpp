@@ -5,14 +5,16 @@
 namespace pendulum::app {
 
 void add_simulate_options(CLI::App& app, SimulateOptions& o) {
-    if (o.scenario_path.empty()) o.scenario_path = default_scenario_path();
+    if (o.scenario_path.empty()) o.scenario_path = "paper-nominal";
     // Required, but checked after parsing: CLI11 checks requirements before unknown flags, and a
     // typo (--controler) deserves its own message.
     app.add_option("--controller", o.controller, "smc, stsmc or astsmc (required)");
     app.add_option(
         "--gains", o.gains,
         "comma-separated gains in docs/model.md §3.8 order, e.g. 6.8089,4.9999,3.7992 (required)");
-    app.add_option("--scenario", o.scenario_path, "scenario JSON file")->capture_default_str();
+    app.add_option("--scenario", o.scenario_path,
+                   "a shipped scenario's name (e.g. hardware-robust) or a scenario JSON file")
+        ->capture_default_str();
     app.add_flag("--json", o.json, "print one JSON object (docs/cli.md §2)");
     app.add_option("--trajectory", o.trajectory_path,
                    "write the nominal plant's trajectory as CSV "

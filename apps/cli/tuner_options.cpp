@@ -6,10 +6,12 @@ namespace pendulum::app {
 
 void add_tuner_options(CLI::App& app, TunerOptions& o) {
     TuneFlags& t = o.tune;
-    if (t.scenario_path.empty()) t.scenario_path = default_scenario_path();
+    if (t.scenario_path.empty()) t.scenario_path = "paper-nominal";
     app.add_option("--algo", t.algo, "optimiser name; see --list-algos")->capture_default_str();
     app.add_option("--controller", t.controller, "smc, stsmc or astsmc (required)");
-    app.add_option("--scenario", t.scenario_path, "scenario JSON file")->capture_default_str();
+    app.add_option("--scenario", t.scenario_path,
+                   "a shipped scenario's name (e.g. hardware-robust) or a scenario JSON file")
+        ->capture_default_str();
     // Signed on purpose: CLI11 would wrap "-5" into an unsigned 2^64 - 5.
     app.add_option("--seed", t.seed, "random seed")->capture_default_str();
     app.add_option("--threads", t.threads, "worker threads (0: all cores)")->capture_default_str();

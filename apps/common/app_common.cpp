@@ -4,6 +4,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <csignal>
@@ -164,14 +165,35 @@ std::string shipped_dir(Shipped what) {
     return (l.root / (l.source_tree ? in_source : installed)).string();
 }
 
-std::string default_scenario_path() {
-    return shipped_dir(Shipped::scenarios) + "/paper-nominal.json";
+bool is_shipped_name(const std::string& text) {
+    return !text.empty() && text.find('/') == std::string::npos && !text.ends_with(".json");
 }
 
-Scenario load_scenario_flag(const std::string& flag, const std::string& path) {
-    if (path.empty()) throw UsageError(flag, "empty path");
+std::vector<std::string> shipped_names(Shipped what) {
+    std::vector<std::string> names;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(shipped_dir(what), ec))
+        if (e.path().extension() == ".json") names.push_back(e.path().stem().string());
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
+std::string shipped_or_path(Shipped what, const std::string& name_or_path) {
+    if (!is_shipped_name(name_or_path)) return name_or_path;
+    const std::string file = shipped_dir(what) + "/" + name_or_path + ".json";
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(file, ec)) return file;
+    const char* kind = what == Shipped::suites ? "suite" : "scenario";
+    throw InputError("", "",
+                     fmt::format("'{}' is not a shipped {} ({}); a file needs a path with a '/' "
+                                 "or a .json ending",
+                                 name_or_path, kind, fmt::join(shipped_names(what), ", ")));
+}
+
+Scenario load_scenario_flag(const std::string& flag, const std::string& name_or_path) {
+    if (name_or_path.empty()) throw UsageError(flag, "empty path");
     try {
-        return load_scenario(path);
+        return load_scenario(shipped_or_path(Shipped::scenarios, name_or_path));
     } catch (const InputError& e) {
         throw UsageError(flag, e.what());
     }

@@ -53,11 +53,20 @@ std::string shipped_dir(Shipped what);
 // True when the program runs from its build tree (and so reads the source tree).
 bool runs_from_build_tree();
 
-// Default scenario: the shipped paper-nominal.json.
-std::string default_scenario_path();
+// Naming a shipped file (docs/scenarios.md §5): a text without a '/' and not ending in ".json"
+// is the name of a shipped scenario (or suite), anything else a path.
+bool is_shipped_name(const std::string& text);
+// The names of the shipped files of a kind (the *.json in shipped_dir(what), without .json),
+// sorted.
+std::vector<std::string> shipped_names(Shipped what);
+// The file a --scenario (Shipped::scenarios) or --suite (Shipped::suites) argument means: the
+// shipped file for a name, else the path as given. Throws InputError for a name that is not
+// shipped, listing the names there are.
+std::string shipped_or_path(Shipped what, const std::string& name_or_path);
 
 // Flag-aware wrappers: errors come back as UsageError naming the flag.
-Scenario load_scenario_flag(const std::string& flag, const std::string& path);
+// `name_or_path`: a shipped scenario's name or a scenario file (shipped_or_path).
+Scenario load_scenario_flag(const std::string& flag, const std::string& name_or_path);
 ControllerKind parse_controller_flag(const std::string& flag, const std::string& name);
 std::vector<double> parse_gains_flag(const std::string& flag, const std::string& text,
                                      ControllerKind controller);

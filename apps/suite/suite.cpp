@@ -36,11 +36,6 @@ std::uint64_t read_count(const ObjectReader& r, const Json& v, const std::string
     return v.get<std::uint64_t>();
 }
 
-std::string resolve_scenario(const std::string& name) {
-    if (name.find('/') != std::string::npos || name.ends_with(".json")) return name;
-    return shipped_dir(Shipped::scenarios) + "/" + name + ".json";
-}
-
 }  // namespace
 
 Suite load_suite(const std::string& path) {
@@ -64,29 +59,16 @@ Suite load_suite(const std::string& path) {
         p.controller =
             parse_controller(pr.required_string("controller"), path, pr.field("controller"));
         const std::string scenario_name = pr.required_string("scenario");
-        p.scenario_path = resolve_scenario(scenario_name);
+        try {
+            p.scenario_path = shipped_or_path(Shipped::scenarios, scenario_name);
+        } catch (const InputError& e) {
+            pr.fail(pr.field("scenario"), e.problem());
+        }
         p.scenario = load_scenario(p.scenario_path);
         p.id = p.scenario.name + "/" + std::string(controller_name(p.controller));
-        const auto& info = controller_info(p.controller);
-        p.lower = info.lower;
-        p.upper = info.upper;
-        if (pr.has("bounds")) {
-            ObjectReader br(pr.at("bounds"), pr.field("bounds"), path);
-            for (auto it = pr.at("bounds").begin(); it != pr.at("bounds").end(); ++it) {
-                const auto pos =
-                    std::find(info.gain_names.begin(), info.gain_names.end(), it.key());
-                if (pos == info.gain_names.end())
-                    br.fail(br.field(it.key()), fmt::format("not a gain of {} ({})", info.name,
-                                                            fmt::join(info.gain_names, ",")));
-                const Json& b = it.value();
-                if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() ||
-                    !(b[0].get<double>() < b[1].get<double>()))
-                    br.fail(br.field(it.key()), "must be [lower, upper] with lower < upper");
-                const auto j = static_cast<std::size_t>(pos - info.gain_names.begin());
-                p.lower[j] = b[0].get<double>();
-                p.upper[j] = b[1].get<double>();
-            }
-        }
+        const Json no_bounds = Json::object();
+        apply_bounds_json(pr.has("bounds") ? pr.at("bounds") : no_bounds, path, pr.field("bounds"),
+                          p.controller, p.lower, p.upper);
         for (const auto& q : s.problems)
             if (q.id == p.id) pr.fail(field, "duplicate problem " + p.id);
         s.problems.push_back(std::move(p));

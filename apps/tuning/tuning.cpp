@@ -2,11 +2,34 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "apps/common/app_common.hpp"
+#include "core/errors.hpp"
 
 namespace pendulum::app {
+
+namespace {
+
+// The two checks of a box entry, shared by both forms; a problem goes to `fail`, which throws.
+template <class Fail>
+std::size_t gain_index(const ControllerInfo& info, const std::string& name, const Fail& fail) {
+    const auto at = std::find(info.gain_names.begin(), info.gain_names.end(), name);
+    if (at == info.gain_names.end())
+        fail(fmt::format("'{}' is not a gain of {} ({})", name, info.name,
+                         fmt::join(info.gain_names, ",")));
+    return static_cast<std::size_t>(at - info.gain_names.begin());
+}
+
+template <class Fail>
+void check_range(const std::string& name, double lo, double hi, const std::string& given,
+                 const Fail& fail) {
+    if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+        fail(fmt::format("{}: need finite lower < upper, got {}", name, given));
+}
+
+}  // namespace
 
 void apply_bounds_flag(const std::string& flag, const std::string& text, ControllerKind controller,
                        std::vector<double>& lower, std::vector<double>& upper) {
@@ -14,31 +37,51 @@ void apply_bounds_flag(const std::string& flag, const std::string& text, Control
     lower = info.lower;
     upper = info.upper;
     if (text.empty()) return;
+    const auto fail = [&](const std::string& problem) { throw UsageError(flag, problem); };
     std::size_t pos = 0;
     while (pos <= text.size()) {
         const std::size_t comma = std::min(text.find(',', pos), text.size());
         const std::string item = text.substr(pos, comma - pos);
         const auto eq = item.find('='), colon = item.find(':');
         if (eq == std::string::npos || colon == std::string::npos || colon < eq)
-            throw UsageError(flag, fmt::format("'{}' is not NAME=LO:HI", item));
+            fail(fmt::format("'{}' is not NAME=LO:HI", item));
         const std::string name = item.substr(0, eq);
         if (text.find(name + "=") != text.rfind(name + "="))
-            throw UsageError(flag, fmt::format("'{}' is given more than once", name));
-        std::size_t index = info.dimension();
-        for (std::size_t i = 0; i < info.dimension(); ++i)
-            if (info.gain_names[i] == name) index = i;
-        if (index == info.dimension())
-            throw UsageError(flag, fmt::format("'{}' is not a gain of {} ({})", name, info.name,
-                                               fmt::join(info.gain_names, ",")));
+            fail(fmt::format("'{}' is given more than once", name));
+        const std::size_t index = gain_index(info, name, fail);
+        const std::string given = "'" + item.substr(eq + 1) + "'";
         const auto lo = parse_number_list(flag, item.substr(eq + 1, colon - eq - 1));
         const auto hi = parse_number_list(flag, item.substr(colon + 1));
-        if (lo.size() != 1 || hi.size() != 1 || !std::isfinite(lo[0]) || !std::isfinite(hi[0]) ||
-            !(lo[0] < hi[0]))
-            throw UsageError(
-                flag, fmt::format("{}: need finite LO < HI, got '{}'", name, item.substr(eq + 1)));
+        if (lo.size() != 1 || hi.size() != 1)
+            fail(fmt::format("{}: need finite lower < upper, got {}", name, given));
+        check_range(name, lo[0], hi[0], given, fail);
         lower[index] = lo[0];
         upper[index] = hi[0];
         pos = comma + 1;
+    }
+}
+
+void apply_bounds_json(const nlohmann::ordered_json& bounds, const std::string& source,
+                       const std::string& path, ControllerKind controller,
+                       std::vector<double>& lower, std::vector<double>& upper) {
+    const auto& info = controller_info(controller);
+    lower = info.lower;
+    upper = info.upper;
+    if (!bounds.is_object())
+        throw InputError(source, path, "must be an object {\"GAIN\": [lower, upper], ...}");
+    for (auto it = bounds.begin(); it != bounds.end(); ++it) {
+        const std::string field = path + "." + it.key();
+        const auto fail = [&](const std::string& problem) {
+            throw InputError(source, field, problem);
+        };
+        const std::size_t index = gain_index(info, it.key(), fail);
+        const auto& b = it.value();
+        if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number())
+            fail("must be [lower, upper] with lower < upper");
+        const double lo = b[0].get<double>(), hi = b[1].get<double>();
+        check_range(it.key(), lo, hi, b.dump(), fail);
+        lower[index] = lo;
+        upper[index] = hi;
     }
 }
 
@@ -47,8 +90,8 @@ TuneRequest build_tune_request(const TuneFlags& f) {
         throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
     TuneRequest req;
     req.controller = parse_controller_flag("--controller", f.controller);
-    req.scenario_path = f.scenario_path;
     req.scenario = f.scenario ? *f.scenario : load_scenario_flag("--scenario", f.scenario_path);
+    req.scenario_path = f.scenario ? f.scenario_path : req.scenario.source;  // the file read
     req.algo = f.algo;
     auto positive = [](const char* flag,
                        std::optional<std::int64_t> v) -> std::optional<std::uint64_t> {

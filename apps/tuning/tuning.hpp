@@ -58,8 +58,16 @@ TuneRequest build_tune_request(const TuneFlags& flags);
 // Checks the request's algorithm name and settings; UsageError("--algo", ...) when bad.
 std::unique_ptr<opt::Optimizer> probe_algorithm(const TuneRequest& request);
 
-// The box: the controller's defaults with `--bounds name=lo:hi,...` overrides.
+// The tuning box (docs/optimisation.md §1): the controller's default box with some gains moved.
+// One rule for both forms: each entry names a gain of the controller, once, with finite
+// lower < upper.
+// The command line's text form, "c=1:10,k1=0.1:20"; errors are UsageErrors naming `flag`.
 void apply_bounds_flag(const std::string& flag, const std::string& text, ControllerKind controller,
+                       std::vector<double>& lower, std::vector<double>& upper);
+// JSON's object form, {"c": [1, 10], "k1": [0.1, 20]} (suites, service requests); errors are
+// InputErrors naming `source` and the field `path`.NAME.
+void apply_bounds_json(const nlohmann::ordered_json& bounds, const std::string& source,
+                       const std::string& path, ControllerKind controller,
                        std::vector<double>& lower, std::vector<double>& upper);
 
 // A Problem whose batch objective is the engine (penalty for divergence, docs/model.md §6).
