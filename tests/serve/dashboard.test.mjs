@@ -3,6 +3,9 @@
 // with its button, keep a screenshot. Loopback only; the server is always killed at the end.
 //   node tests/serve/dashboard.test.mjs --tuner build/bin/tuner --artifacts build/test-artifacts
 // Exit 0 pass, 1 fail, 77 skipped (no Chromium or no playwright-core: run scripts/setup.sh).
+// playwright-core is pinned (package-lock.json) at 1.61.1, the last release that runs on Node 18:
+// Debian 12 ships Node 18.20.4; from 1.62 the engines field asks for Node 20 (1.65.2 refused to
+// start on 18).
 import { spawn } from "node:child_process";
 import { existsSync, mkdirSync, mkdtempSync, rmSync } from "node:fs";
 import { createRequire } from "node:module";
