@@ -79,14 +79,18 @@ int main(int argc, char** argv) {
         phases.run_done();
         if (!world.root()) return kExitOk;
         const Summary summary = summarise(run);
-        write_report(run, summary, o.out_dir);
+        try {
+            write_report(run, summary, o.out_dir);
+        } catch (const OutputError& e) {
+            throw WriteError("--out", e.what());
+        }
         if (!o.quiet) std::fputs(summary.markdown.c_str(), stdout);
         std::printf("\nreport: %s/summary.md (%zu runs, %.1f s)\n", o.out_dir.c_str(),
                     run.runs.size(), run.wall_time_s);
 
         if (!o.write_baseline.empty()) {
-            write_file_atomically(o.write_baseline,
-                                  baseline_json(run, o.tolerance.value_or(0.05)).dump(2) + "\n");
+            write_output_flag("--write-baseline", o.write_baseline,
+                              baseline_json(run, o.tolerance.value_or(0.05)).dump(2) + "\n");
             std::printf("baseline written: %s\n", o.write_baseline.c_str());
         }
         int rc = kExitOk;

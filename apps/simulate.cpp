@@ -46,11 +46,16 @@ int main(int argc, char** argv) {
 
         const ScenarioEvaluation ev = evaluate_scenario(scenario, controller, gains);
 
-        if (!o.trajectory_path.empty()) {
+        // The result is printed first, then the trajectory written (a failed write names the flag
+        // and the file, exit 1).
+        auto write_trajectory = [&] {
+            if (o.trajectory_path.empty()) return kExitOk;
+            std::fflush(stdout);
             std::vector<TrajectorySample> samples;
             rollout(scenario, controller, gains, scenario.plant, &samples);
-            write_file_atomically(o.trajectory_path, trajectory_csv(samples));
-        }
+            write_output_flag("--trajectory", o.trajectory_path, trajectory_csv(samples));
+            return kExitOk;
+        };
 
         if (o.json) {
             nlohmann::ordered_json j;
@@ -61,7 +66,7 @@ int main(int argc, char** argv) {
             j["diverged"] = ev.diverged;
             j["metrics"] = ev.metrics ? metrics_json(*ev.metrics) : nlohmann::ordered_json(nullptr);
             std::puts(j.dump(2).c_str());
-            return kExitOk;
+            return write_trajectory();
         }
         std::string out;
         out += fmt::format("scenario    {} ({})\n", scenario.name, scenario.source);
@@ -83,6 +88,6 @@ int main(int argc, char** argv) {
         else
             out += "metrics     null (the nominal plant diverged)\n";
         std::fputs(out.c_str(), stdout);
-        return kExitOk;
+        return write_trajectory();
     });
 }

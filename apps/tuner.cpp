@@ -220,18 +220,33 @@ int main(int argc, char** argv) {
         if (out.result.evaluations == 0 && cancel_signal() == 0)
             throw std::runtime_error("no evaluation was made (is --time-limit too short?)");
 
+        // The result is printed first: a late write failure (a full disk) must not throw away
+        // the run. Then the files; a failure names the flag and the file and exits 1, and every
+        // file that could be written is kept.
         std::optional<std::string> written;
-        if (!o.history_path.empty()) {
-            write_file_atomically(o.history_path,
-                                  opt::history_for_path(out.result, o.history_path));
-            written = o.history_path;
-        }
-        if (!o.ioh_dir.empty()) write_ioh(o.ioh_dir, req, out.result);
+        if (!o.history_path.empty()) written = o.history_path;
         if (o.json)
             std::puts(tune_result_json(req, out, written).dump(2).c_str());
         else
             std::fputs(human_summary(req, out, written).c_str(), stdout);
         std::fflush(stdout);
+        std::vector<std::string> failures;
+        if (!o.history_path.empty()) {
+            try {
+                write_output_flag("--history", o.history_path,
+                                  opt::history_for_path(out.result, o.history_path));
+            } catch (const WriteError& e) {
+                failures.push_back(e.what());
+            }
+        }
+        if (!o.ioh_dir.empty()) {
+            try {
+                write_ioh(o.ioh_dir, req, out.result);
+            } catch (const std::exception& e) {
+                failures.push_back(std::string("--ioh: ") + e.what());
+            }
+        }
+        if (!failures.empty()) throw WriteError("", fmt::format("{}", fmt::join(failures, "; ")));
         return signal_exit_code(kExitOk);
     });
     mpi::finalize();

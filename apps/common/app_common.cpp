@@ -3,17 +3,22 @@
 #include <fmt/format.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <charconv>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/version.hpp"
+#include "core/json_reader.hpp"
 
 // Baked in by apps/common/CMakeLists.txt: the source tree, the build tree's bin/ folder, and the
 // installed data folder relative to the installed bin/ folder.
@@ -30,9 +35,16 @@
 namespace pendulum::app {
 
 namespace {
+// An error line is one line of bounded length: a 10^6-digit number in a file must not come back
+// as a megabyte of stderr (the parts that echo input are capped where they are made; this is the
+// last guard).
+constexpr std::size_t kMaxErrorLine = 2000;
+
 std::string one_line(std::string s) {
+    if (s.size() > kMaxErrorLine)
+        s = s.substr(0, kMaxErrorLine) + fmt::format("... ({} characters in all)", s.size());
     for (char& c : s)
-        if (c == '\n' || c == '\r') c = ' ';
+        if (c == '\n' || c == '\r' || c == '\0') c = ' ';
     while (!s.empty() && s.back() == ' ') s.pop_back();
     return s;
 }
@@ -51,6 +63,9 @@ std::atomic<bool> g_cancel{false};
 volatile std::sig_atomic_t g_signal = 0;
 
 extern "C" void on_cancel_signal(int sig) {
+    // A second signal ends the program at once (the first one asked for a clean stop that
+    // the user does not want to wait for). _exit is async-signal-safe.
+    if (g_cancel.load()) ::_exit(sig == SIGINT ? 130 : 143);
     g_signal = sig;
     g_cancel.store(true);
 }
@@ -97,12 +112,27 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
         } catch (const CLI::ParseError& e) {
             throw UsageError("", fmt::format("{} (see {} --help)", one_line(e.what()), program));
         }
-        return body();
+        const int rc = body();
+        // Results go to stdout: a failed write there is a failed run, not a success.
+        errno = 0;
+        if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+            const int err = errno;
+            report(kExitFailure, fmt::format("{}: error: stdout: write failed: {}", program,
+                                             err ? std::strerror(err) : "an earlier write failed"));
+            return rc == kExitOk ? kExitFailure : rc;
+        }
+        return rc;
     } catch (const UsageError& e) {
         code = kExitUsage;
         line = fmt::format("{}: error: {}", program, one_line(e.what()));
     } catch (const InputError& e) {
         code = kExitUsage;
+        line = fmt::format("{}: error: {}", program, one_line(e.what()));
+    } catch (const WriteError& e) {
+        code = kExitFailure;
+        line = fmt::format("{}: error: {}", program, one_line(e.what()));
+    } catch (const OutputError& e) {
+        code = kExitFailure;
         line = fmt::format("{}: error: {}", program, one_line(e.what()));
     } catch (const std::exception& e) {
         code = kExitFailure;
@@ -279,6 +309,47 @@ void check_output_flag(const std::string& flag, const std::string& path) {
     } catch (const InputError& e) {
         throw UsageError(flag, e.what());
     }
+}
+
+void write_output_flag(const std::string& flag, const std::string& path,
+                       const std::string& content) {
+    try {
+        write_file_atomically(path, content);
+    } catch (const OutputError& e) {
+        throw WriteError(flag, e.what());
+    }
+}
+
+void reject_empty_values(CLI::App& app) {
+    for (CLI::Option* opt : app.get_options()) {
+        if (opt->get_type_size() == 0) continue;  // a flag
+        opt->check(CLI::Validator(
+            [](std::string& value) {
+                return value.empty() ? std::string("empty value (give one, or leave the flag out)")
+                                     : std::string();
+            },
+            "", "NONEMPTY"));
+    }
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+        reject_empty_values(*sub);
+}
+
+CLI::Validator whole_number() {
+    return CLI::Validator(
+        [](std::string& value) {
+            std::int64_t x = 0;
+            const char* first = value.data();
+            const char* last = value.data() + value.size();
+            if (first != last && *first == '+') ++first;
+            const auto [ptr, ec] = std::from_chars(first, last, x);
+            if (ec == std::errc::result_out_of_range)
+                return fmt::format("'{}' is out of range (at most {})", capped(value),
+                                   std::numeric_limits<std::int64_t>::max());
+            if (ec != std::errc() || ptr != last || first == last)
+                return fmt::format("'{}' is not a whole number", capped(value));
+            return std::string();
+        },
+        "", "INTEGER");
 }
 
 void add_log_level(CLI::App& app, std::string& level) {

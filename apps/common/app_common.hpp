@@ -27,8 +27,22 @@ class UsageError : public std::runtime_error {
         : std::runtime_error(flag.empty() ? message : flag + ": " + message) {}
 };
 
+// An output that could not be written after the run (disk full, folder gone): the flag and the
+// file are named ("--history: h.csv: write failed: No space left on device"); exit 1.
+class WriteError : public std::runtime_error {
+  public:
+    WriteError(const std::string& flag, const std::string& message)
+        : std::runtime_error(flag.empty() ? message : flag + ": " + message) {}
+};
+
+// write_file_atomically(path, content), its OutputError turned into a WriteError naming the flag.
+void write_output_flag(const std::string& flag, const std::string& path,
+                       const std::string& content);
+
 // Runs `body` and maps every outcome to an exit code with one line on stderr:
-// UsageError, InputError and CLI11 parse errors → 2; anything else → 1. Help → 0.
+// UsageError, InputError and CLI11 parse errors → 2; WriteError, OutputError and anything else
+// → 1. Help → 0. Once `body` has returned, stdout is flushed and checked: a failed write there
+// (`tuner --json > /dev/full`) is reported ("PROG: error: stdout: write failed: ...") and exits 1.
 int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv,
                 const std::function<int()>& body);
 
@@ -82,6 +96,13 @@ std::string metrics_table(const Metrics& m);
 
 // check_writable(path), its InputError turned into a UsageError naming the flag.
 void check_output_flag(const std::string& flag, const std::string& path);
+// Every option of `app` (and of its subcommands) that takes a value refuses an empty one:
+// `--seed ""` is no seed 0 and `--max-evals ""` no default. Call after declaring the options.
+void reject_empty_values(CLI::App& app);
+// A validator for integer options: the text must be a whole number that fits in 64 bits (CLI11
+// alone clamps 2^63 and above to 2^63 - 1 silently). The range itself is checked by the caller.
+CLI::Validator whole_number();
+
 // --log-level LEVEL, for every program.
 void add_log_level(CLI::App& app, std::string& level);
 
