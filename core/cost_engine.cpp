@@ -91,13 +91,20 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
                 per_plant[slots[first + j]] = weighted_cost(scenario_, results[j].metrics);
     };
     const std::size_t groups = (jobs.size() + width - 1) / width;
+    std::atomic<bool> cancelled{false};
     arena_->execute([&] {
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups, 1),
                           [&](const tbb::blocked_range<std::size_t>& range) {
-                              for (std::size_t g = range.begin(); g != range.end(); ++g)
+                              for (std::size_t g = range.begin(); g != range.end(); ++g) {
+                                  if (cancel_ && cancel_->load(std::memory_order_relaxed)) {
+                                      cancelled.store(true, std::memory_order_relaxed);
+                                      return;
+                                  }
                                   run_group(g);
+                              }
                           });
     });
+    if (cancelled.load()) throw BatchCancelled();
     return per_plant;
 }
 

@@ -19,6 +19,11 @@
 
 namespace pendulum {
 
+// Thrown by CostEngine when its cancel flag stops a batch; no cost of that batch is returned.
+struct BatchCancelled : std::exception {
+    const char* what() const noexcept override { return "batch cancelled"; }
+};
+
 class CostEngine {
   public:
     // What an optimiser sees for a diverged (or non-finite) evaluation (docs/model.md §6).
@@ -47,6 +52,10 @@ class CostEngine {
 
     std::uint64_t evaluations() const { return evaluations_.load(std::memory_order_relaxed); }
 
+    // Once *cancel is true, a batch under way stops between rollout groups and throws
+    // BatchCancelled (a batch of long rollouts can take many seconds). nullptr: never.
+    void set_cancel(const std::atomic<bool>* cancel) { cancel_ = cancel; }
+
     // The two halves of evaluate_raw, for spreading one batch over processes
     // (apps/mpi/mpi_support): a batch of `count` gain vectors is count × plants() jobs, job k being
     // gain vector k / plants() on plant variant k % plants(). Any split of the jobs gives the same
@@ -71,6 +80,7 @@ class CostEngine {
     std::unique_ptr<tbb::task_arena> arena_;
     SimdTarget simd_target_;
     std::atomic<std::uint64_t> evaluations_{0};
+    const std::atomic<bool>* cancel_ = nullptr;
 
     static constexpr int kMaxBatchWidth = 16;  // room for one group's results on the stack
 };

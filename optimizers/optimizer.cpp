@@ -85,7 +85,12 @@ std::size_t Session::evaluate(std::span<const double> x, std::span<double> f) {
     if (should_stop()) return 0;
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(f.size(), remaining()));
     if (n == 0) return 0;
-    problem_.objective(x.first(n * dim), f.first(n));
+    try {
+        problem_.objective(x.first(n * dim), f.first(n));
+    } catch (const EvaluationCancelled&) {
+        stop_ = StopReason::interrupted;  // the batch is abandoned: nothing of it is counted
+        return 0;
+    }
     evaluations_ += n;
     for (std::size_t i = 0; i < n; ++i) {
         if (!std::isfinite(f[i])) f[i] = problem_.non_finite_value;
@@ -113,7 +118,16 @@ Result Session::finish(std::string algorithm) {
     r.best_cost = best_cost_;
     r.evaluations = evaluations_;
     r.wall_time_s = elapsed_s();
-    should_stop();  // settle a rule that fired on the last evaluation (target, max_evals)
+    // Settle a rule that fired on the last evaluation. A run that spent its whole budget (or
+    // reached its target) says so even if a cancel arrived after its last evaluation: it was
+    // not interrupted.
+    if (!stop_) {
+        if (options_.budget.target && has_best() && best_cost_ <= *options_.budget.target)
+            stop_ = StopReason::target;
+        else if (evaluations_ >= max_evals_)
+            stop_ = StopReason::max_evals;
+    }
+    should_stop();
     r.stop_reason = stop_.value_or(StopReason::converged);
     r.history = std::move(history_);
     r.names = problem_.names;

@@ -18,6 +18,13 @@ namespace opt {
 // for the seeded-reproducibility contract; may run in parallel internally.
 using BatchObjective = std::function<void(std::span<const double> x, std::span<double> f)>;
 
+// Thrown by an objective that abandons a batch because the run was cancelled (a batch can take
+// seconds: the cost engine stops between rollouts). The session counts none of the batch and
+// stops as interrupted, keeping the best point of the batches before it.
+struct EvaluationCancelled : std::exception {
+    const char* what() const noexcept override { return "evaluation cancelled"; }
+};
+
 struct Problem {
     std::vector<double> lower, upper;  // finite, lower < upper
     std::vector<std::string> names;    // one per variable, used for history columns

@@ -474,3 +474,49 @@ TEST(OptBudget, InvalidProblemsAndBudgetsAreRejected) {
 }
 
 }  // namespace
+
+// The reliability issue: a run that spent its whole budget is not "interrupted" because a cancel
+// arrived after its last evaluation (a Ctrl-C while the result was being reported).
+TEST(Budget, ACancelAfterTheLastEvaluationKeepsTheStopReasonMaxEvals) {
+    for (const char* algo : {"pso:paper", "nlopt:LN_BOBYQA"}) {
+        std::atomic<bool> cancel{false};
+        opt::Problem p;
+        p.lower = {-5, -5};
+        p.upper = {5, 5};
+        p.names = {"a", "b"};
+        p.objective = [](std::span<const double> x, std::span<double> f) {
+            for (std::size_t i = 0; i < f.size(); ++i) f[i] = shifted_sphere(x.subspan(i * 2, 2));
+        };
+        opt::RunOptions o;
+        o.budget.max_evals = 60;
+        o.cancel = &cancel;
+        o.observer = [&](const opt::HistoryRow& row) {
+            if (row.evaluations >= 60) cancel = true;
+        };
+        const auto r = opt::make_optimizer(algo)->minimize(p, o);
+        EXPECT_EQ(r.evaluations, 60u) << algo;
+        EXPECT_EQ(r.stop_reason, opt::StopReason::max_evals) << algo;
+    }
+}
+
+// An objective may abandon a batch (the cost engine does once cancelled): none of it is counted,
+// the run stops as interrupted with the best point of the batches before.
+TEST(Budget, AnAbandonedBatchIsNotCountedAndStopsTheRun) {
+    int calls = 0;
+    opt::Problem p;
+    p.lower = {-5, -5};
+    p.upper = {5, 5};
+    p.names = {"a", "b"};
+    p.objective = [&](std::span<const double> x, std::span<double> f) {
+        if (++calls == 3) throw opt::EvaluationCancelled();
+        for (std::size_t i = 0; i < f.size(); ++i) f[i] = shifted_sphere(x.subspan(i * 2, 2));
+    };
+    opt::RunOptions o;
+    o.budget.max_evals = 3000;
+    const auto r = opt::make_optimizer("pso:paper")->minimize(p, o);
+    EXPECT_EQ(calls, 3);
+    EXPECT_EQ(r.evaluations, 60u);
+    EXPECT_EQ(r.history.size(), 2u);
+    EXPECT_EQ(r.stop_reason, opt::StopReason::interrupted);
+    EXPECT_EQ(r.best_x.size(), 2u);
+}

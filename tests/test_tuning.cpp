@@ -116,10 +116,65 @@ TEST(Tuning, SensitivityFlagsTheChaoticRidge) {
         load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
     const auto st = cost_sensitivity(s, ControllerKind::stsmc,
                                      controller_info(ControllerKind::stsmc).paper_gains);
-    EXPECT_LT(st.gain_nudge_rel, 1e-6);
-    ASSERT_TRUE(st.half_dt_rel.has_value());
-    EXPECT_LT(*st.half_dt_rel, 0.05);
+    ASSERT_TRUE(st.has_value());
+    EXPECT_LT(st->gain_nudge_rel, 1e-6);
+    ASSERT_TRUE(st->half_dt_rel.has_value());
+    EXPECT_LT(*st->half_dt_rel, 0.05);
     const auto ast = cost_sensitivity(s, ControllerKind::astsmc,
                                       controller_info(ControllerKind::astsmc).paper_gains);
-    EXPECT_GT(ast.gain_nudge_rel, 1e-9);
+    ASSERT_TRUE(ast.has_value());
+    EXPECT_GT(ast->gain_nudge_rel, 1e-9);
+}
+
+// The reliability issue, item 10: every phase of a tuning run stops on a cancel.
+TEST(Tuning, ACancelledSensitivityCheckGivesNoAnswer) {
+    const Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
+    std::atomic<bool> cancel{true};
+    EXPECT_FALSE(cost_sensitivity(s, ControllerKind::stsmc,
+                                  controller_info(ControllerKind::stsmc).paper_gains, &cancel)
+                     .has_value());
+}
+
+TEST(Tuning, ACancelStopsABatchBetweenRolloutsAndCountsNoneOfIt) {
+    // The observer sets the cancel flag after the first batch (30 evaluations), the engine
+    // then refuses the second batch at its first rollout group: the run ends with exactly one
+    // batch counted, as interrupted, and no sensitivity check.
+    Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
+    TuneRequest req;
+    req.controller = ControllerKind::stsmc;
+    req.scenario = s;
+    req.threads = 1;
+    req.budget.max_evals = 300;
+    std::atomic<bool> cancel{false};
+    std::size_t rows = 0;
+    const auto out = run_tuning(
+        req, [&](const opt::HistoryRow&) { ++rows, cancel = true; }, &cancel);
+    EXPECT_EQ(rows, 1u);
+    EXPECT_EQ(out.result.evaluations, 30u);
+    EXPECT_EQ(out.result.stop_reason, opt::StopReason::interrupted);
+    EXPECT_FALSE(out.sensitivity.has_value());
+    EXPECT_EQ(out.result.best_x.size(), 3u);
+}
+
+TEST(Tuning, AnEngineWithItsCancelSetThrowsBatchCancelled) {
+    const Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
+    CostEngine engine(s, ControllerKind::stsmc, 1);
+    std::atomic<bool> cancel{true};
+    engine.set_cancel(&cancel);
+    const auto g = controller_info(ControllerKind::stsmc).paper_gains;
+    double cost = 0;
+    EXPECT_THROW(engine.evaluate(g, std::span(&cost, 1)), BatchCancelled);
+    cancel = false;
+    EXPECT_NO_THROW(engine.evaluate(g, std::span(&cost, 1)));
+    EXPECT_GT(cost, 0);
+}
+
+TEST(Tuning, BoundsWithAnInfiniteWidthAreRefused) {
+    std::vector<double> lo, hi;
+    EXPECT_THROW(apply_bounds_flag("--bounds", "c=-1e308:1e308", ControllerKind::stsmc, lo, hi),
+                 UsageError);
+    EXPECT_NO_THROW(apply_bounds_flag("--bounds", "c=-1e307:1e307", ControllerKind::stsmc, lo, hi));
 }

@@ -27,6 +27,9 @@ void check_range(const std::string& name, double lo, double hi, const std::strin
                  const Fail& fail) {
     if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
         fail(fmt::format("{}: need finite lower < upper, got {}", name, given));
+    // -1e308:1e308 is finite at both ends, but its width overflows and so would the search
+    if (!std::isfinite(hi - lo))
+        fail(fmt::format("{}: the width upper - lower of {} is not finite", name, given));
 }
 
 }  // namespace
@@ -136,15 +139,22 @@ opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower,
     p.upper = upper;
     for (const auto& n : controller_info(engine.controller()).gain_names) p.names.push_back(n);
     p.objective = [&engine](std::span<const double> x, std::span<double> f) {
-        engine.evaluate(x, f);
+        try {
+            engine.evaluate(x, f);
+        } catch (const BatchCancelled&) {
+            throw opt::EvaluationCancelled();
+        }
     };
     p.non_finite_value = CostEngine::kDivergencePenalty;
     return p;
 }
 
-Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller,
-                             const std::vector<double>& gains) {
+std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, ControllerKind controller,
+                                            const std::vector<double>& gains,
+                                            const std::atomic<bool>* cancel) {
+    auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
     Sensitivity s;
+    if (cancelled()) return std::nullopt;
     const auto base = evaluate_scenario(scenario, controller, gains).cost;
     if (!base) return s;
     auto rel = [&](std::optional<double> c) {
@@ -152,12 +162,14 @@ Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller
     };
     for (std::size_t i = 0; i < gains.size(); ++i) {
         for (double factor : {1 + 1e-9, 1 - 1e-9}) {
+            if (cancelled()) return std::nullopt;
             auto g = gains;
             g[i] = g[i] == 0 ? 1e-12 : g[i] * factor;
             s.gain_nudge_rel =
                 std::max(s.gain_nudge_rel, rel(evaluate_scenario(scenario, controller, g).cost));
         }
     }
+    if (cancelled()) return std::nullopt;
     Scenario half = scenario;
     half.dt = scenario.dt / 2;
     half.steps = scenario.steps * 2;
@@ -172,6 +184,7 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
     const auto& info = controller_info(request.controller);
     const auto optimizer = opt::make_optimizer(request.algo, request.settings);
     CostEngine engine(request.scenario, request.controller, request.threads);
+    engine.set_cancel(cancel);  // a cancel stops a long batch between rollouts
     opt::Problem problem = make_problem(engine, request.lower.empty() ? info.lower : request.lower,
                                         request.upper.empty() ? info.upper : request.upper);
     if (hooks.objective) problem.objective = hooks.objective(engine);
@@ -182,11 +195,14 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
     options.cancel = cancel;
     TuneOutcome out{optimizer->minimize(problem, options), {}, std::nullopt};
     if (hooks.after_search) hooks.after_search();
+    // After the search: the best gains re-simulated (their cost and metrics), then the
+    // sensitivity check (SPEC §8), which a cancel skips or cuts short (it is then null).
+    auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
     if (!out.result.best_x.empty()) {
         out.best = evaluate_scenario(request.scenario, request.controller, out.result.best_x);
-        if (with_sensitivity && out.best.cost)
+        if (with_sensitivity && out.best.cost && !cancelled())
             out.sensitivity =
-                cost_sensitivity(request.scenario, request.controller, out.result.best_x);
+                cost_sensitivity(request.scenario, request.controller, out.result.best_x, cancel);
     }
     return out;
 }

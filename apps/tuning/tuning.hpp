@@ -87,8 +87,10 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
                        const TuningHooks& hooks = {});
 
 // docs/optimisation.md §8: how fragile the optimum is (gain nudges of 1e-9 relative, and dt/2).
-Sensitivity cost_sensitivity(const Scenario& scenario, ControllerKind controller,
-                             const std::vector<double>& gains);
+// nullopt when *cancel became true before it was done (checked between simulations).
+std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, ControllerKind controller,
+                                            const std::vector<double>& gains,
+                                            const std::atomic<bool>* cancel = nullptr);
 
 // The object `tuner --json` prints (docs/cli.md §3), plus the best gains' metrics and sensitivity.
 nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOutcome& outcome,
