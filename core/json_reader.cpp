@@ -79,16 +79,29 @@ void require_non_negative(const ObjectReader& r, const std::string& key, double 
     if (!(x >= 0)) r.fail(r.field(key), fmt::format("must be >= 0, got {}", x));
 }
 
-std::string read_text_file(const std::string& path, const std::string& what) {
+std::string capped(const std::string& text, std::size_t max) {
+    if (text.size() <= max) return text;
+    return text.substr(0, max) + fmt::format("... ({} characters)", text.size());
+}
+
+std::string read_text_file(const std::string& path, const std::string& what,
+                           std::size_t max_bytes) {
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec))
         throw InputError(path, "", "is a directory, not a " + what);
     std::ifstream in(path, std::ios::binary);
     if (!in) throw InputError(path, "", "cannot open " + what + " (missing or unreadable)");
-    std::stringstream buf;
-    buf << in.rdbuf();
+    std::string text;
+    char chunk[65536];
+    while (in) {
+        in.read(chunk, sizeof chunk);
+        text.append(chunk, static_cast<std::size_t>(in.gcount()));
+        if (text.size() > max_bytes)
+            throw InputError(path, "",
+                             fmt::format("{} is larger than {} MiB", what, max_bytes >> 20));
+    }
     if (in.bad()) throw InputError(path, "", "cannot read " + what);
-    return buf.str();
+    return text;
 }
 
 namespace {
@@ -110,14 +123,58 @@ std::string frame_path(const std::vector<Frame>& frames) {
     return path;
 }
 
+// Caps every quoted token ('...') of a parser message: nlohmann echoes the offending text, which
+// may be a 10^6-digit number.
+std::string cap_quoted(const std::string& message) {
+    std::string out;
+    std::size_t pos = 0;
+    while (pos < message.size()) {
+        const auto open = message.find('\'', pos);
+        const auto close = open == std::string::npos ? open : message.find('\'', open + 1);
+        if (close == std::string::npos) {
+            out += message.substr(pos);
+            break;
+        }
+        out += message.substr(pos, open + 1 - pos) +
+               capped(message.substr(open + 1, close - open - 1)) + "'";
+        pos = close + 1;
+    }
+    return capped(out, 300);
+}
+
 // "[json.exception.parse_error.101] parse error at line 3, column 12: syntax error ..." → the
 // part after the position; other nlohmann messages lose only their "[json.exception.*] " tag.
 std::string parse_error_reason(const std::string& what) {
     if (const auto column = what.find("column "); column != std::string::npos)
         if (const auto colon = what.find(": ", column); colon != std::string::npos)
-            return what.substr(colon + 2);
-    if (const auto tag = what.find("] "); tag != std::string::npos) return what.substr(tag + 2);
-    return what;
+            return cap_quoted(what.substr(colon + 2));
+    if (const auto tag = what.find("] "); tag != std::string::npos)
+        return cap_quoted(what.substr(tag + 2));
+    return cap_quoted(what);
+}
+
+// Where brackets (outside strings) first nest deeper than max_depth: the byte offset, or npos.
+std::size_t too_deep_at(const std::string& text, std::size_t max_depth) {
+    std::size_t depth = 0;
+    bool in_string = false, escaped = false;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        const char ch = text[i];
+        if (in_string) {
+            if (escaped)
+                escaped = false;
+            else if (ch == '\\')
+                escaped = true;
+            else if (ch == '"')
+                in_string = false;
+        } else if (ch == '"') {
+            in_string = true;
+        } else if (ch == '[' || ch == '{') {
+            if (++depth > max_depth) return i;
+        } else if ((ch == ']' || ch == '}') && depth > 0) {
+            --depth;
+        }
+    }
+    return std::string::npos;
 }
 
 std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std::size_t byte) {
@@ -137,7 +194,12 @@ std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std
 }  // namespace
 
 // Parses with a callback that rejects duplicate keys (nlohmann would keep one silently).
-Json parse_strict_json(const std::string& text, const std::string& source) {
+Json parse_strict_json(const std::string& text, const std::string& source, std::size_t max_depth) {
+    if (const auto at = too_deep_at(text, max_depth); at != std::string::npos) {
+        const auto [line, col] = line_and_column(text, at + 1);
+        throw InputError(source, fmt::format("line {}, column {}", line, col),
+                         fmt::format("nested deeper than {} levels", max_depth));
+    }
     std::vector<Frame> frames;
     std::optional<std::string> duplicate;
     auto element_done = [&] {
@@ -184,6 +246,7 @@ Json parse_strict_json(const std::string& text, const std::string& source) {
         // so find the quoted token in the text.
         const std::string what = e.what();
         std::string field;
+        // (the token search below is bounded by the text's size; the message itself is capped)
         if (const auto open = what.rfind(" '"), close = what.rfind('\'');
             open != std::string::npos && close > open + 2) {
             const std::string token = what.substr(open + 2, close - open - 2);

@@ -14,10 +14,22 @@ using Json = nlohmann::ordered_json;  // ordered: some sums follow the file's or
 std::string type_name(const Json& j);
 std::string join_path(const std::string& parent, const std::string& key);
 
-// Parses text; invalid JSON reports "line L, column C", duplicate keys are rejected.
-Json parse_strict_json(const std::string& text, const std::string& source);
-// Reads a whole file (InputError if missing, unreadable or a folder).
-std::string read_text_file(const std::string& path, const std::string& what);
+// Input limits, checked before anything is parsed (SPEC is silent; the README's reliability
+// section documents them): brackets nested deeper than kMaxJsonDepth, and files larger than
+// kMaxInputFileBytes, are InputErrors.
+inline constexpr std::size_t kMaxJsonDepth = 256;
+inline constexpr std::size_t kMaxInputFileBytes = std::size_t{16} << 20;  // 16 MiB
+
+// Parses text; invalid JSON reports "line L, column C", duplicate keys are rejected, and so is
+// nesting deeper than max_depth (before the parser runs: nothing recurses over a deep input).
+Json parse_strict_json(const std::string& text, const std::string& source,
+                       std::size_t max_depth = kMaxJsonDepth);
+// Reads a whole file (InputError if missing, unreadable, a folder, or larger than max_bytes;
+// a device such as /dev/zero is read up to the limit and then refused).
+std::string read_text_file(const std::string& path, const std::string& what,
+                           std::size_t max_bytes = kMaxInputFileBytes);
+// Text of user input for an error message: at most `max` characters, then "... (N characters)".
+std::string capped(const std::string& text, std::size_t max = 40);
 
 // Reads one JSON object, field by field, with the path of each field for messages.
 class ObjectReader {

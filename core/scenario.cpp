@@ -91,6 +91,14 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
     s.source = source;
     s.name = r.required_string("name");
     if (s.name.empty()) r.fail("name", "must not be empty");
+    // The name is printed, put in reports and in file names: a NUL would cut the text output
+    // short, a line break would forge lines, so control characters are refused.
+    for (unsigned char c : s.name)
+        if (c < 0x20 || c == 0x7f)
+            r.fail("name", fmt::format("must not contain control characters (found U+{:04X})",
+                                       static_cast<unsigned>(c)));
+    if (s.name.size() > 200)
+        r.fail("name", fmt::format("must be at most 200 characters, got {}", s.name.size()));
     s.description = r.string("description").value_or("");
 
     if (r.has("plant"))

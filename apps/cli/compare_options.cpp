@@ -12,10 +12,13 @@ void add_compare_options(CLI::App& app, CompareOptions& o) {
     app.add_option("--out", o.out_dir, "output folder")->capture_default_str();
     app.add_option("--threads", o.threads, "runs at once (0: all cores)")
         ->capture_default_str()
+        ->check(whole_number())
         ->check(CLI::Range(0, 4096));
     app.add_option("--time-limit", o.time_limit, "override the suite's time limit (s)");
-    app.add_option("--seeds", o.seeds, "override the suite's seeds with 1..N");
-    app.add_option("--max-evals", o.max_evals, "override the suite's per-run budget");
+    app.add_option("--seeds", o.seeds, "override the suite's seeds with 1..N")
+        ->check(whole_number());
+    app.add_option("--max-evals", o.max_evals, "override the suite's per-run budget")
+        ->check(whole_number());
     app.add_option("--baseline", o.baseline,
                    "fail (exit 4) when a median final cost is worse than this baseline's");
     app.add_option("--tolerance", o.tolerance,
@@ -24,6 +27,7 @@ void add_compare_options(CLI::App& app, CompareOptions& o) {
                    "record the medians of this run as a baseline file");
     app.add_flag("--quiet", o.quiet, "do not print the summary");
     add_log_level(app, o.log_level);
+    reject_empty_values(app);
 }
 
 void apply_compare_overrides(const CompareOptions& o, Suite& suite) {

@@ -20,6 +20,7 @@ void add_simulate_options(CLI::App& app, SimulateOptions& o) {
                    "write the nominal plant's trajectory as CSV "
                    "(t,theta,omega,theta_ref,error,u,s,z,phihat,phi)");
     add_log_level(app, o.log_level);
+    reject_empty_values(app);
 }
 
 SimulateInputs parse_simulate_flags(const CLI::App& app, const SimulateOptions& o) {

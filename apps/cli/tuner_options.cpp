@@ -13,15 +13,21 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
                    "a shipped scenario's name (e.g. hardware-robust) or a scenario JSON file")
         ->capture_default_str();
     // Signed on purpose: CLI11 would wrap "-5" into an unsigned 2^64 - 5.
-    app.add_option("--seed", t.seed, "random seed")->capture_default_str();
-    app.add_option("--threads", t.threads, "worker threads (0: all cores)")->capture_default_str();
+    app.add_option("--seed", t.seed, "random seed (0 to 2^63 - 1)")
+        ->capture_default_str()
+        ->check(whole_number());
+    app.add_option("--threads", t.threads, "worker threads (0: all cores)")
+        ->capture_default_str()
+        ->check(whole_number());
     app.add_option("--max-evals", t.max_evals,
-                   "evaluation budget (default: the algorithm's own, 3000 for the paper's PSO)");
+                   "evaluation budget (default: the algorithm's own, 3000 for the paper's PSO)")
+        ->check(whole_number());
     app.add_option("--time-limit", t.time_limit, "seconds after which no new evaluation starts");
     app.add_option("--target", t.target, "stop at the first cost at or below this");
-    app.add_option("--swarm", t.swarm, "PSO swarm size (default 30)");
+    app.add_option("--swarm", t.swarm, "PSO swarm size (default 30)")->check(whole_number());
     app.add_option("--iterations", t.iterations,
-                   "PSO iterations (default: max-evals / swarm, else 100)");
+                   "PSO iterations (default: max-evals / swarm, else 100)")
+        ->check(whole_number());
     app.add_option("--bounds", o.bounds_text, "override the tuning box, e.g. c=1:10,k1=0.1:20");
     app.add_option("--history", o.history_path,
                    "write the convergence history (CSV, or JSON for *.json)");
@@ -35,9 +41,10 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
     o.reproduce = app.add_subcommand(
         "reproduce", "regenerate the paper's Tables 3-5 and Figures 3-12 beside our results");
     o.reproduce->add_option("--out", r.out_dir, "output folder")->capture_default_str();
-    o.reproduce->add_option("--seeds", r.seeds, "PSO seeds per problem")
+    o.reproduce->add_option("--seeds", r.seeds, "PSO seeds per problem (at most 1000)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(whole_number())
+        ->check(CLI::Range(1, 1000));
     o.reproduce->add_option("--max-evals", r.max_evals, "evaluations per run")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
@@ -45,6 +52,7 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
         ->capture_default_str()
         ->check(CLI::Range(0, 4096));
     o.reproduce->add_flag("--quiet", r.quiet, "print only the report's path");
+    reject_empty_values(app);
 }
 
 TuneRequest tuner_request(const CLI::App& app, const TunerOptions& o,

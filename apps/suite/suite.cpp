@@ -601,8 +601,41 @@ void write_plots(const SuiteRun& run, const std::string& dir) {
 
 }  // namespace
 
+namespace {
+
+// RFC 4180: a field holding a comma, a double quote or a line break is quoted, its quotes doubled.
+std::string csv_field(const std::string& text) {
+    if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+    std::string out = "\"";
+    for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return out + "\"";
+}
+
+// What a report writes into its folder: histories/, runs.csv, summary.md, summary.json and the
+// per-problem convergence_* and ecdf_* figures with their scripts and data. An older report's
+// files of these names are removed first, so that the folder never mixes two runs; anything else
+// in the folder is left alone.
+void clear_owned_files(const std::string& dir) {
+    std::error_code ec;
+    fs::remove_all(fs::path(dir) / "histories", ec);
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+        const std::string name = e.path().filename().string();
+        const std::string ext = e.path().extension().string();
+        const bool owned = name == "runs.csv" || name == "summary.md" || name == "summary.json" ||
+                           ((name.rfind("convergence_", 0) == 0 || name.rfind("ecdf_", 0) == 0) &&
+                            (ext == ".csv" || ext == ".gp" || ext == ".png"));
+        std::error_code ignored;
+        if (owned && e.is_regular_file(ignored)) fs::remove(e.path(), ignored);
+    }
+}
+
+}  // namespace
+
 void write_report(const SuiteRun& run, const Summary& summary, const std::string& dir) {
     std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw InputError(dir, "", "cannot create the output folder: " + ec.message());
+    clear_owned_files(dir);
     fs::create_directories(dir + "/histories", ec);
     if (ec) throw InputError(dir, "", "cannot create the output folder: " + ec.message());
     const Suite& s = run.suite;
@@ -611,8 +644,8 @@ void write_report(const SuiteRun& run, const Summary& summary, const std::string
     csv += ",best_gains\n";
     for (const auto& r : run.runs) {
         const bool has = !r.result.history.empty();
-        csv += fmt::format("{},{},{},{},{},{},{},{}", s.problems[r.problem].id,
-                           s.algorithms[r.algorithm], r.seed, run_status_name(r.status),
+        csv += fmt::format("{},{},{},{},{},{},{},{}", csv_field(s.problems[r.problem].id),
+                           csv_field(s.algorithms[r.algorithm]), r.seed, run_status_name(r.status),
                            has ? fmt::format("{:.17g}", r.result.best_cost) : "",
                            r.result.evaluations, fmt::format("{:.4f}", r.result.wall_time_s),
                            has ? std::string(opt::stop_reason_name(r.result.stop_reason)) : "");
