@@ -4,6 +4,6 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 find_package(SQLite3 REQUIRED)
-add_library(tuner_service STATIC serve.cpp serve_store.cpp serve_cli.cpp)
+add_library(tuner_service STATIC serve.cpp serve_store.cpp serve_cli.cpp http_gate.cpp)
 target_link_libraries(tuner_service PUBLIC tuner_tuning PkgConfig::CPP_HTTPLIB SQLite::SQLite3
                       Threads::Threads)

@@ -1,18 +1,23 @@
 #include "apps/service/serve.hpp"
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <httplib.h>
 #include <netinet/in.h>
 #include <spdlog/spdlog.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <deque>
 #include <filesystem>
@@ -25,8 +30,10 @@
 #include <thread>
 
 #include "apps/common/app_common.hpp"
+#include "apps/service/http_gate.hpp"
 #include "apps/service/serve_store.hpp"
 #include "core/errors.hpp"
+#include "core/json_reader.hpp"
 #include "core/version.hpp"
 #include "optimizers/history.hpp"
 
@@ -72,38 +79,7 @@ RequestError from_usage(const std::string& what) {
     return {400, "", what};
 }
 
-std::string strip_json_exception(std::string what) {
-    // "[json.exception.parse_error.101] parse error at ..." → "parse error at ..."
-    if (!what.empty() && what[0] == '[') {
-        const auto close = what.find("] ");
-        if (close != std::string::npos) what = what.substr(close + 2);
-    }
-    return what;
-}
-
-// How deep brackets nest in a JSON text (outside strings). Checked before parsing, so that a body
-// of a million '[' cannot exhaust a thread's stack in the recursive parts of the JSON handling.
-std::size_t json_nesting(const std::string& text) {
-    std::size_t depth = 0, deepest = 0;
-    bool in_string = false, escaped = false;
-    for (char ch : text) {
-        if (in_string) {
-            if (escaped)
-                escaped = false;
-            else if (ch == '\\')
-                escaped = true;
-            else if (ch == '"')
-                in_string = false;
-        } else if (ch == '"') {
-            in_string = true;
-        } else if (ch == '[' || ch == '{') {
-            deepest = std::max(deepest, ++depth);
-        } else if ((ch == ']' || ch == '}') && depth > 0) {
-            --depth;
-        }
-    }
-    return deepest;
-}
+// A job body nests a scenario a few levels deep: far less than files may (kMaxJsonDepth).
 constexpr std::size_t kMaxNesting = 64;
 
 const std::vector<std::string> kJobFields = {"controller", "scenario",   "algo",   "seed",
@@ -121,7 +97,7 @@ std::vector<std::string> shipped_scenarios(const std::string& scenario_dir) {
     return names;
 }
 
-JobRequest parse_job_request(const nlohmann::json& body, const std::string& scenario_dir) {
+JobRequest parse_job_request(const ojson& body, const std::string& scenario_dir) {
     if (!body.is_object()) throw RequestError{400, "", "body: must be a JSON object"};
     for (const auto& [key, value] : body.items()) {
         if (std::find(kJobFields.begin(), kJobFields.end(), key) == kJobFields.end())
@@ -212,6 +188,21 @@ JobRequest parse_job_request(const nlohmann::json& body, const std::string& scen
     }
     out.normalized = std::move(normalized);
     return out;
+}
+
+namespace {
+std::uint64_t job_evaluations(const JobRequest& job) {
+    if (job.tune.budget.max_evals) return *job.tune.budget.max_evals;
+    return app::probe_algorithm(job.tune)->default_max_evals(
+        controller_info(job.tune.controller).dimension());
+}
+}  // namespace
+
+double job_work(const JobRequest& job) {
+    const double variants =
+        static_cast<double>(std::max<std::size_t>(1, job.tune.scenario.plant_variants.size()));
+    return variants * static_cast<double>(job.tune.scenario.steps) *
+           static_cast<double>(job_evaluations(job));
 }
 
 namespace {
@@ -323,8 +314,17 @@ class Service {
     }
 
     // 201 {id, status} or a RequestError (400 bad field, 429 queue full, 503 stopping).
-    ojson submit(const nlohmann::json& body) {
+    ojson submit(const ojson& body) {
         JobRequest jr = parse_job_request(body, scenario_dir_);
+        if (const double work = job_work(jr); work > options_.max_job_work)
+            throw RequestError{
+                400, "max_evals",
+                fmt::format("max_evals: the job's work, {} plant variant(s) x {} samples x {} "
+                            "evaluations = {:.3g} plant steps, exceeds this server's limit "
+                            "(--max-job-work {:.3g}); lower max_evals or the scenario's size",
+                            std::max<std::size_t>(1, jr.tune.scenario.plant_variants.size()),
+                            jr.tune.scenario.steps, job_evaluations(jr), work,
+                            options_.max_job_work)};
         std::lock_guard lk(m_);
         if (stopping_) throw RequestError{503, "", "the server is stopping"};
         if (queue_.size() >= static_cast<std::size_t>(options_.queue_limit))
@@ -511,7 +511,12 @@ std::map<std::string, Asset> load_assets() {
 }
 
 std::atomic<bool> g_stop_signal{false};
-extern "C" void on_stop_signal(int) { g_stop_signal.store(true); }
+// The first SIGINT/SIGTERM stops the server cleanly; a second one ends the process at once
+// (the job store is transactional: a job then running is found "interrupted" at the next start).
+extern "C" void on_stop_signal(int sig) {
+    if (g_stop_signal.load()) ::_exit(128 + sig);
+    g_stop_signal.store(true);
+}
 
 std::optional<std::int64_t> parse_id(const std::string& text) {
     std::int64_t v = 0;
@@ -536,11 +541,26 @@ std::string read_token(const std::string& path) {
     return token;
 }
 
-bool same_token(const std::string& a, const std::string& b) {
-    unsigned char diff = a.size() == b.size() ? 0 : 1;
-    for (std::size_t i = 0; i < a.size(); ++i)
-        diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
-    return diff == 0 && !b.empty();
+// The whole header value against "Bearer TOKEN", in time that depends on the lengths only (never
+// on where the first difference is): a NUL or anything else after the token is a different
+// value.
+bool same_secret(const std::string& given, const std::string& expected) {
+    const std::size_t n = std::max(given.size(), expected.size());
+    unsigned diff = given.size() == expected.size() ? 0u : 1u;
+    for (std::size_t i = 0; i < n; ++i) {
+        const unsigned char a = i < given.size() ? static_cast<unsigned char>(given[i]) : 0;
+        const unsigned char b = i < expected.size() ? static_cast<unsigned char>(expected[i]) : 0;
+        diff |= static_cast<unsigned>(a ^ b);
+    }
+    return diff == 0 && !expected.empty();
+}
+
+// Every value of a header, whole (cpp-httplib's get_header_value stops at a NUL).
+std::vector<std::string> header_values(const httplib::Request& req, const char* name) {
+    std::vector<std::string> out;
+    const auto range = req.headers.equal_range(name);
+    for (auto it = range.first; it != range.second; ++it) out.push_back(it->second);
+    return out;
 }
 
 // cpp-httplib 0.11 listens with a backlog of 5: a burst of more new connections than that waits
@@ -565,9 +585,18 @@ void widen_listen_backlog(int port) {
 }  // namespace
 
 int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
-    if (options.workers < 1)
+    if (options.workers < 1 || options.workers > kMaxWorkers)
         throw app::UsageError("--workers",
-                              fmt::format("must be at least 1, got {}", options.workers));
+                              fmt::format("must be 1 to {}, got {}", kMaxWorkers, options.workers));
+    if (!(options.max_job_work > 0)) throw app::UsageError("--max-job-work", "must be > 0");
+    for (const auto& o : options.allow_origins)
+        if (o.rfind("http://", 0) != 0 && o.rfind("https://", 0) != 0)
+            throw app::UsageError("--allow-origin",
+                                  fmt::format("'{}' is not an origin (http://HOST[:PORT])", o));
+    if (!(options.header_timeout_s > 0 && options.header_timeout_s <= 3600))
+        throw app::UsageError("--header-timeout", "must be > 0 and at most 3600 seconds");
+    if (options.max_client_connections < 1)
+        throw app::UsageError("--max-client-connections", "must be at least 1");
     if (options.queue_limit < 1)
         throw app::UsageError("--queue-limit",
                               fmt::format("must be at least 1, got {}", options.queue_limit));
@@ -583,6 +612,25 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
             "serving on {} without --token-file: anyone who reaches this address can submit jobs",
             options.bind);
 
+    // One server per job store: two would run the same queued job twice and interleave its
+    // history. The lock (flock on the database file) goes with the process, a crash included.
+    const int lock_fd = ::open(options.db.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (lock_fd < 0)
+        throw std::runtime_error(
+            fmt::format("--db: {}: cannot open: {}", options.db, std::strerror(errno)));
+    if (::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+        const int err = errno;
+        ::close(lock_fd);
+        throw std::runtime_error(
+            err == EWOULDBLOCK
+                ? fmt::format("--db: {}: another tuner serve is using this job store", options.db)
+                : fmt::format("--db: {}: cannot lock: {}", options.db, std::strerror(err)));
+    }
+    struct LockGuard {
+        int fd;
+        ~LockGuard() { ::close(fd); }
+    } lock_guard{lock_fd};
+
     JobStore store(options.db);
     const std::vector<std::int64_t> queued = store.recover(options.resume);
     const std::string scenario_dir = app::shipped_dir(app::Shipped::scenarios);
@@ -592,11 +640,11 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
     std::atomic<int> sse_clients{0};
     const int max_sse = std::max(1, options.http_threads - 16);
 
-    httplib::Server svr;
-    const int threads = options.http_threads;
-    svr.new_task_queue = [threads] {
-        return new httplib::ThreadPool(static_cast<std::size_t>(threads));
-    };
+    GateLimits limits;
+    limits.threads = options.http_threads;
+    limits.head_timeout_s = options.header_timeout_s;
+    limits.max_per_client = options.max_client_connections;
+    GatedServer svr(limits);
     // Only SO_REUSEADDR (rebinding over TIME_WAIT): cpp-httplib's default adds SO_REUSEPORT, with
     // which a second server on the same port starts silently and steals half the connections.
     svr.set_socket_options([](socket_t sock) {
@@ -604,7 +652,6 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
         ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
     });
     svr.set_payload_max_length(1 << 20);
-    svr.set_keep_alive_timeout(2);
     svr.set_keep_alive_max_count(1000);
     svr.set_tcp_nodelay(true);  // else Nagle + delayed ACKs add ~40 ms to each small answer
     svr.set_read_timeout(10);
@@ -620,20 +667,162 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
         res.set_content(error_body(field, message), "application/json");
     };
 
-    // The token is checked inside each /v1 handler (not in a pre-routing handler, which answers
-    // before a POST's body is read and leaves it in the kept-alive connection).
+    // Which Host and Origin values are this server's own (DNS rebinding, cross-site requests):
+    // the address it listens on (for loopback: 127.0.0.1, localhost and [::1]) with its port, any
+    // IP literal when it listens on every address, and what --allow-origin names.
+    int listen_port = 0;  // known once bound
+    auto lower = [](std::string t) {
+        for (char& c : t) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        return t;
+    };
+    const bool any_address = options.bind == "0.0.0.0" || options.bind == "::";
+    std::vector<std::string> allowed_origins;
+    for (auto o : options.allow_origins) {
+        o = lower(o);
+        while (!o.empty() && o.back() == '/') o.pop_back();
+        allowed_origins.push_back(o);
+    }
+    auto host_allowed = [&](const std::string& host_header) {
+        const std::string h = lower(host_header);
+        const std::string port = ":" + std::to_string(listen_port);
+        std::vector<std::string> own;
+        if (loopback)
+            own = {"127.0.0.1", "localhost", "[::1]"};
+        else if (options.bind.find(':') != std::string::npos)
+            own = {"[" + lower(options.bind) + "]"};
+        else
+            own = {lower(options.bind)};
+        for (const auto& o : own)
+            if (h == o + port || (listen_port == 80 && h == o)) return true;
+        for (const auto& o : allowed_origins)
+            if (h == o.substr(o.find("://") + 3)) return true;
+        if (any_address) {  // an IP literal with this port: no DNS name to rebind
+            if (h.size() <= port.size() || h.compare(h.size() - port.size(), port.size(), port))
+                return false;
+            std::string ip = h.substr(0, h.size() - port.size());
+            if (ip.size() > 2 && ip.front() == '[' && ip.back() == ']')
+                ip = ip.substr(1, ip.size() - 2);
+            unsigned char buf[sizeof(in6_addr)];
+            return ::inet_pton(AF_INET, ip.c_str(), buf) == 1 ||
+                   ::inet_pton(AF_INET6, ip.c_str(), buf) == 1;
+        }
+        return false;
+    };
+    constexpr std::size_t kMaxBody = 1 << 20;
+    // Before any body is read: the Host and the Origin, and what a body may be (a refused one
+    // is never read: the connection is closed after the answer).
+    svr.set_pre_routing_handler([&](const httplib::Request& req, httplib::Response& res) {
+        auto refuse = [&](int status, const std::string& field, const std::string& message) {
+            GatedServer::close_connection_after_answer();
+            res.set_header("Connection", "close");
+            send_error(res, status, field, message);
+            return httplib::Server::HandlerResponse::Handled;
+        };
+        const auto hosts = header_values(req, "Host");
+        if (hosts.size() > 1) return refuse(400, "Host", "Host: given more than once");
+        if (!hosts.empty() && !host_allowed(hosts[0]))
+            return refuse(403, "Host",
+                          fmt::format("Host: '{}' is not this server's address (a name the "
+                                      "server should answer to goes in --allow-origin)",
+                                      capped(hosts[0], 100)));
+        const auto origins = header_values(req, "Origin");
+        if (!origins.empty()) {
+            std::string o = origins.size() == 1 ? lower(origins[0]) : std::string();
+            while (!o.empty() && o.back() == '/') o.pop_back();
+            const bool same_origin = hosts.size() == 1 && o == "http://" + lower(hosts[0]);
+            const bool allowed = std::find(allowed_origins.begin(), allowed_origins.end(), o) !=
+                                 allowed_origins.end();
+            if (!(same_origin || allowed))
+                return refuse(403, "Origin",
+                              fmt::format("Origin: '{}' may not use this server (see "
+                                          "--allow-origin)",
+                                          capped(origins.empty() ? "" : origins[0], 100)));
+        }
+        for (const auto& e : header_values(req, "Content-Encoding"))
+            if (lower(e) != "identity")
+                return refuse(415, "Content-Encoding",
+                              fmt::format("Content-Encoding: '{}' is not accepted; send the "
+                                          "body as it is",
+                                          capped(e, 40)));
+        bool chunked = false;
+        for (const auto& t : header_values(req, "Transfer-Encoding")) {
+            if (lower(t) != "chunked")
+                return refuse(501, "Transfer-Encoding",
+                              fmt::format("Transfer-Encoding: '{}' is not accepted (chunked is)",
+                                          capped(t, 40)));
+            chunked = true;
+        }
+        std::uint64_t length = 0;
+        const auto lengths = header_values(req, "Content-Length");
+        if (lengths.size() > 1 || (chunked && !lengths.empty()))
+            return refuse(400, "Content-Length", "Content-Length: ambiguous framing");
+        if (!lengths.empty()) {
+            const auto v = parse_id(lengths[0]);
+            if (!v || lengths[0].empty())
+                return refuse(400, "Content-Length", "Content-Length: not a number");
+            length = static_cast<std::uint64_t>(*v);
+            if (length > kMaxBody) return refuse(413, "body", "body: larger than 1 MiB");
+        }
+        if (req.method == "POST") {
+            // A cross-site form or a no-preflight fetch cannot send application/json.
+            const auto types = header_values(req, "Content-Type");
+            const std::string type = types.size() == 1 ? lower(types[0]) : std::string();
+            const bool json = type.rfind("application/json", 0) == 0 &&
+                              (type.size() == 16 || type[16] == ';' || type[16] == ' ');
+            if (!json)
+                return refuse(415, "Content-Type", "Content-Type: a POST must be application/json");
+        } else if (chunked || length > 0) {
+            return refuse(400, "body", fmt::format("body: a {} request has none", req.method));
+        }
+        return httplib::Server::HandlerResponse::Unhandled;
+    });
+
+    auto authorized = [&](const httplib::Request& req, httplib::Response& res) {
+        if (token.empty()) return true;
+        const auto auth = header_values(req, "Authorization");
+        if (auth.size() == 1 && same_secret(auth[0], "Bearer " + token)) return true;
+        res.set_header("WWW-Authenticate", "Bearer");
+        send_error(res, 401, "Authorization",
+                   auth.empty() ? "Authorization: a Bearer token is required"
+                                : "Authorization: the token is not valid");
+        return false;
+    };
+    // A POST's body, read up to 1 MiB whatever its framing (a chunked body has no length
+    // up front); over that, 413 and the connection closed.
+    using BodyHandler =
+        std::function<void(const httplib::Request&, httplib::Response&, const std::string&)>;
+    auto post_route = [&](const std::string& pattern, BodyHandler handler) {
+        svr.Post(pattern, [&, handler](const httplib::Request& req, httplib::Response& res,
+                                       const httplib::ContentReader& reader) {
+            std::string body;
+            bool too_big = false;
+            const bool read = reader([&](const char* data, std::size_t n) {
+                if (body.size() + n > kMaxBody) {
+                    too_big = true;
+                    return false;
+                }
+                body.append(data, n);
+                return true;
+            });
+            if (too_big || !read) {
+                GatedServer::close_connection_after_answer();
+                res.set_header("Connection", "close");
+                return too_big ? send_error(res, 413, "body", "body: larger than 1 MiB")
+                               : send_error(res, 400, "body", "body: cannot read the request");
+            }
+            if (!authorized(req, res)) return;
+            handler(req, res, body);
+        });
+        svr.Post(pattern, [&, handler](const httplib::Request& req, httplib::Response& res) {
+            if (!authorized(req, res)) return;
+            handler(req, res, req.body);
+        });
+    };
+
+    // The token is checked inside each /v1 handler, after the body was read.
     auto guarded = [&](httplib::Server::Handler handler) -> httplib::Server::Handler {
         return [&, handler](const httplib::Request& req, httplib::Response& res) {
-            if (!token.empty()) {
-                const std::string auth = req.get_header_value("Authorization");
-                if (!(auth.rfind("Bearer ", 0) == 0 && same_token(auth.substr(7), token))) {
-                    res.set_header("WWW-Authenticate", "Bearer");
-                    return send_error(res, 401, "Authorization",
-                                      auth.empty() ? "Authorization: a Bearer token is required"
-                                                   : "Authorization: the token is not valid");
-                }
-            }
-            handler(req, res);
+            if (authorized(req, res)) handler(req, res);
         };
     };
     svr.set_error_handler(httplib::Server::HandlerWithResponse([&](const httplib::Request&,
@@ -671,17 +860,13 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
         });
     }
 
-    svr.Post(
-        "/v1/jobs", guarded([&](const httplib::Request& req, httplib::Response& res) {
-            nlohmann::json body;
-            if (json_nesting(req.body) > kMaxNesting)
-                return send_error(res, 400, "body",
-                                  fmt::format("body: nested deeper than {} levels", kMaxNesting));
+    post_route(
+        "/v1/jobs", [&](const httplib::Request&, httplib::Response& res, const std::string& text) {
+            ojson body;
             try {
-                body = nlohmann::json::parse(req.body);
-            } catch (const nlohmann::json::exception& e) {
-                return send_error(res, 400, "body",
-                                  "body: invalid JSON: " + strip_json_exception(e.what()));
+                body = parse_strict_json(text, "body", kMaxNesting);
+            } catch (const InputError& e) {
+                return send_error(res, 400, "body", e.what());
             }
             try {
                 const ojson j = service.submit(body);
@@ -691,7 +876,7 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
                 if (e.status == 429) res.set_header("Retry-After", "1");
                 send_error(res, e.status, e.field, e.message);
             }
-        }));
+        });
 
     svr.Get("/v1/jobs", guarded([&](const httplib::Request& req, httplib::Response& res) {
                 const std::string status = req.get_param_value("status");
@@ -797,20 +982,20 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
                 [&sse_clients](bool) { sse_clients.fetch_sub(1); });
         }));
 
-    svr.Post(R"(/v1/jobs/(\d+)/cancel)",
-             guarded([&](const httplib::Request& req, httplib::Response& res) {
-                 const auto rec = find_job(req, res);
-                 if (!rec) return;
-                 const auto status = service.cancel(rec->id);
-                 if (!status) {
-                     const auto now = store.get(rec->id);
-                     return send_error(res, 409, "id",
-                                       fmt::format("id: job {} has already ended ({})", rec->id,
-                                                   now ? now->status : rec->status));
-                 }
-                 send_json(res, 202,
-                           ojson{{"id", rec->id}, {"status", *status}, {"cancel_requested", true}});
-             }));
+    post_route(R"(/v1/jobs/(\d+)/cancel)", [&](const httplib::Request& req, httplib::Response& res,
+                                               const std::string&) {
+        const auto rec = find_job(req, res);
+        if (!rec) return;
+        const auto status = service.cancel(rec->id);
+        if (!status) {
+            const auto now = store.get(rec->id);
+            return send_error(res, 409, "id",
+                              fmt::format("id: job {} has already ended ({})", rec->id,
+                                          now ? now->status : rec->status));
+        }
+        send_json(res, 202,
+                  ojson{{"id", rec->id}, {"status", *status}, {"cancel_requested", true}});
+    });
 
     svr.Get("/v1/health", guarded([&](const httplib::Request&, httplib::Response& res) {
                 send_json(res, 200,
@@ -851,6 +1036,7 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
                          : (svr.bind_to_port(options.bind, options.port) ? options.port : -1);
     if (port < 0)
         throw std::runtime_error(fmt::format("cannot listen on {}:{}", options.bind, options.port));
+    listen_port = port;
     widen_listen_backlog(port);
 
     struct sigaction sa {};
@@ -874,6 +1060,7 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
     service.shutdown();
     svr.stop();
     http.join();
+    svr.shut_down();
     std::printf("tuner serve: stopped\n");
     std::fflush(stdout);
     return app::kExitOk;

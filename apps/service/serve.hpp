@@ -13,6 +13,8 @@
 
 namespace pendulum::serve {
 
+inline constexpr int kMaxWorkers = 256;
+
 struct ServeOptions {
     std::string bind = "127.0.0.1";
     int port = 8080;  // 0: any free port (printed on stdout)
@@ -21,8 +23,12 @@ struct ServeOptions {
     int queue_limit = 64;  // jobs waiting (not running) at most; more → 429
     std::string token_file;
     bool resume = false;
-    int http_threads = 96;  // connections served at once (SSE clients hold one each)
-    int job_nice = 10;      // the tuning threads' nice value (the API's threads keep 0)
+    int http_threads = 96;       // connections served at once (SSE clients hold one each)
+    int job_nice = 10;           // the tuning threads' nice value (the API's threads keep 0)
+    double max_job_work = 1e10;  // plant steps a job may take (variants × samples × evaluations)
+    std::vector<std::string> allow_origins;  // extra origins allowed (http://host:port)
+    double header_timeout_s = 5;             // a request's whole head must arrive within this
+    int max_client_connections = 64;         // connections one client address may hold at once
 };
 
 // A request the service refuses: HTTP status, the field at fault ("" for the body as a whole)
@@ -45,7 +51,13 @@ struct JobRequest {
 // Validates a job body with the CLI's own rules (build_tune_request, apply_bounds_flag,
 // probe_algorithm). `scenario_dir` holds the shipped scenarios; a name is looked up there and
 // nowhere else. Throws RequestError.
-JobRequest parse_job_request(const nlohmann::json& body, const std::string& scenario_dir);
+// The body is read by the project's strict reader (core/json_reader: keys in the file's order,
+// duplicates refused), so an inline scenario is the scenario a file with the same text is.
+JobRequest parse_job_request(const nlohmann::ordered_json& body, const std::string& scenario_dir);
+
+// A job's work in plant steps: plant variants × samples × evaluations (the budget, or the
+// algorithm's default). The server refuses a job above ServeOptions::max_job_work.
+double job_work(const JobRequest& job);
 
 // Names of the shipped scenarios (data/scenarios/*.json), sorted.
 std::vector<std::string> shipped_scenarios(const std::string& scenario_dir);

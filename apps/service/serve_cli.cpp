@@ -14,6 +14,7 @@
 #include "apps/common/app_common.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
+#include "core/json_reader.hpp"
 
 namespace pendulum::serve {
 
@@ -112,15 +113,14 @@ ojson job_body(const ClientJobFlags& f) {
     if (!f.scenario.empty()) {
         std::error_code ec;
         if (std::filesystem::is_regular_file(f.scenario, ec)) {
-            // A local file goes inline: the server never reads a path a request names.
-            std::ifstream in(f.scenario, std::ios::binary);
-            std::stringstream s;
-            s << in.rdbuf();
+            // A local file goes inline: the server never reads a path a request names. It is
+            // read as the tuner reads a scenario (size and nesting capped, duplicate keys
+            // refused, the keys' order kept), so that nothing recurses over a deep file.
             try {
-                body["scenario"] = ojson::parse(s.str());
-            } catch (const nlohmann::json::exception& e) {
-                throw app::UsageError("--scenario",
-                                      fmt::format("{}: invalid JSON: {}", f.scenario, e.what()));
+                body["scenario"] =
+                    parse_strict_json(read_text_file(f.scenario, "scenario file"), f.scenario);
+            } catch (const InputError& e) {
+                throw app::UsageError("--scenario", e.what());
             }
         } else {
             std::string name = std::filesystem::path(f.scenario).filename().string();
@@ -186,6 +186,21 @@ std::unique_ptr<ServiceCommands> add_service_commands(CLI::App& app) {
                        "run the jobs a crash or stop interrupted again (same seed, same result)");
     c->serve->add_option("--log-level", c->serve_log_level, "trace, debug, info, warn, error, off")
         ->capture_default_str();
+    c->serve
+        ->add_option("--max-job-work", o.max_job_work,
+                     "plant steps a job may take (variants x samples x evaluations); more: 400")
+        ->capture_default_str();
+    c->serve->add_option("--allow-origin", o.allow_origins,
+                         "also accept requests from this origin (http://HOST:PORT; repeatable)");
+    c->serve
+        ->add_option("--header-timeout", o.header_timeout_s,
+                     "seconds a request's head may take to arrive (then the connection is closed)")
+        ->capture_default_str();
+    c->serve
+        ->add_option("--max-client-connections", o.max_client_connections,
+                     "connections one client address may hold at once (more are refused)")
+        ->capture_default_str()
+        ->check(app::whole_number());
 
     auto client_options = [&](CLI::App* sub) {
         sub->add_option("--server", c->server, "the service's URL")->capture_default_str();
@@ -224,6 +239,11 @@ std::unique_ptr<ServiceCommands> add_service_commands(CLI::App& app) {
     c->fetch->add_option("--history", c->history_path,
                          "write the convergence history (CSV, or JSON for *.json)");
     c->fetch->add_flag("--wait", c->wait, "wait for the job to end first");
+    for (CLI::App* sub : {c->submit, c->status, c->fetch}) app::reject_empty_values(*sub);
+    c->serve->get_option("--port")->check(app::whole_number());
+    c->serve->get_option("--workers")->check(app::whole_number());
+    c->serve->get_option("--queue-limit")->check(app::whole_number());
+    app::reject_empty_values(*c->serve);
     return c;
 }
 
@@ -265,12 +285,12 @@ std::optional<int> run_service_command(ServiceCommands& c) {
     if (c.fetch->parsed()) {
         ServiceClient client(c.server, c.token_file);
         const std::string path = job_path(c.job_id);
-        if (!c.history_path.empty()) check_writable(c.history_path);
+        if (!c.history_path.empty()) app::check_output_flag("--history", c.history_path);
         ojson job = c.wait ? wait_for_end(client, path) : client.get_json(path);
         if (!c.history_path.empty()) {
             const bool json = c.history_path.ends_with(".json");
-            write_file_atomically(
-                c.history_path,
+            app::write_output_flag(
+                "--history", c.history_path,
                 client.get(path + "/history", json ? "application/json" : "text/csv"));
             if (job.contains("result") && job["result"].is_object())
                 job["result"]["history"] = c.history_path;

@@ -119,6 +119,7 @@ class Server {
     Server& operator=(const Server&) = delete;
 
     int port() const { return port_; }
+    int pid() const { return pid_; }
     std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
     std::string stderr_text() const { return slurp(err_path_); }
     std::string stdout_text() const { return slurp(out_path_); }

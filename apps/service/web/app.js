@@ -63,7 +63,10 @@ function cardFor(job) {
     <div class="gains"></div>`;
   $(".cancel-btn", el).addEventListener("click", async (ev) => {
     ev.target.disabled = true;
-    try { await api(`/v1/jobs/${job.id}/cancel`, { method: "POST" }); } catch (e) { $(".meta", el).textContent = e.message; }
+    try {
+      // POSTs are JSON (the server refuses other types: no cross-site form can cancel a job).
+      await api(`/v1/jobs/${job.id}/cancel`, { method: "POST", headers: { "Content-Type": "application/json" }, body: "{}" });
+    } catch (e) { $(".meta", el).textContent = e.message; }
     refresh();
   });
   const jobs = $("#jobs");
@@ -153,7 +156,14 @@ async function stream(id, card) {
   refresh();
 }
 
-async function refresh() {
+// One refresh at a time: a slow answer (a loaded server) never piles up list requests.
+let refreshing = null;
+function refresh() {
+  if (!refreshing) refreshing = refreshOnce().finally(() => { refreshing = null; });
+  return refreshing;
+}
+
+async function refreshOnce() {
   try {
     const h = await api("/v1/health");
     const el = $("#health");
@@ -201,5 +211,8 @@ $("#submit-form").addEventListener("submit", async (ev) => {
   refresh();
 });
 
-refresh();
-setInterval(refresh, 1000);
+// The next refresh is due a second after the previous one ended, not every second regardless.
+(async function poll() {
+  await refresh();
+  setTimeout(poll, 1000);
+})();
