@@ -14,9 +14,9 @@ using Json = nlohmann::ordered_json;  // ordered: some sums follow the file's or
 std::string type_name(const Json& j);
 std::string join_path(const std::string& parent, const std::string& key);
 
-// Input limits, checked before anything is parsed (SPEC is silent; the README's reliability
-// section documents them): brackets nested deeper than kMaxJsonDepth, and files larger than
-// kMaxInputFileBytes, are InputErrors.
+// Input limits, checked before anything is parsed (the model documentation is silent; the README's
+// reliability section documents them): brackets nested deeper than kMaxJsonDepth, and files larger
+// than kMaxInputFileBytes, are InputErrors.
 inline constexpr std::size_t kMaxJsonDepth = 256;
 inline constexpr std::size_t kMaxInputFileBytes = std::size_t{16} << 20;  // 16 MiB
 

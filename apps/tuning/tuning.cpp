@@ -196,7 +196,8 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
     TuneOutcome out{optimizer->minimize(problem, options), {}, std::nullopt};
     if (hooks.after_search) hooks.after_search();
     // After the search: the best gains re-simulated (their cost and metrics), then the
-    // sensitivity check (SPEC §8), which a cancel skips or cuts short (it is then null).
+    // sensitivity check (docs/optimisation.md §8), which a cancel skips or cuts short (it is then
+    // null).
     auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
     if (!out.result.best_x.empty()) {
         out.best = evaluate_scenario(request.scenario, request.controller, out.result.best_x);
