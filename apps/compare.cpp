@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
             else
                 rc = kExitBaseline;
         }
-        std::fflush(stdout);
+        flush_stdout();
         if (cancel_signal() != 0) return signal_exit_code(rc);
         if (run.hit_time_limit) {
             std::fprintf(

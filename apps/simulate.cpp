@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
         // and the file, exit 1).
         auto write_trajectory = [&] {
             if (o.trajectory_path.empty()) return kExitOk;
-            std::fflush(stdout);
+            flush_stdout();
             std::vector<TrajectorySample> samples;
             rollout(scenario, controller, gains, scenario.plant, &samples);
             write_output_flag("--trajectory", o.trajectory_path, trajectory_csv(samples));

@@ -58,9 +58,10 @@ class ProgressLine {
 
 // IOHprofiler's format: a .info meta file and a .dat raw file per function, one header line per
 // run, then "evaluations best-so-far" at each improvement (IOHanalyzer reads it as minimisation).
+// The scenario's name reaches file names only through file_name_part: "a/../b" stays in `dir`.
 void write_ioh(const std::string& dir, const TuneRequest& req, const opt::Result& r) {
     const std::string fname =
-        req.scenario.name + "_" + std::string(controller_name(req.controller));
+        file_name_part(req.scenario.name) + "_" + std::string(controller_name(req.controller));
     const std::size_t dim = r.best_x.size();
     const std::string dat_rel = fmt::format("data_f1_{}/IOHprofiler_f1_DIM{}.dat", fname, dim);
     std::filesystem::create_directories(dir + "/data_f1_" + fname);
@@ -229,7 +230,7 @@ int main(int argc, char** argv) {
             std::puts(tune_result_json(req, out, written).dump(2).c_str());
         else
             std::fputs(human_summary(req, out, written).c_str(), stdout);
-        std::fflush(stdout);
+        flush_stdout();
         std::vector<std::string> failures;
         if (!o.history_path.empty()) {
             try {

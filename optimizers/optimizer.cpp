@@ -65,12 +65,14 @@ std::uint64_t Session::remaining() const {
 
 bool Session::should_stop() {
     if (stop_) return true;
-    if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) {
-        stop_ = StopReason::interrupted;
-    } else if (options_.budget.target && has_best() && best_cost_ <= *options_.budget.target) {
+    // A run that reached its target or spent its whole budget says so even if a cancel arrived
+    // after its last evaluation (a Ctrl-C while the result is reported): it was not interrupted.
+    if (options_.budget.target && has_best() && best_cost_ <= *options_.budget.target) {
         stop_ = StopReason::target;
     } else if (evaluations_ >= max_evals_) {
         stop_ = StopReason::max_evals;
+    } else if (options_.cancel && options_.cancel->load(std::memory_order_relaxed)) {
+        stop_ = StopReason::interrupted;
     } else if (options_.budget.time_limit_s && elapsed_s() >= *options_.budget.time_limit_s) {
         stop_ = StopReason::time_limit;
     }
@@ -118,16 +120,7 @@ Result Session::finish(std::string algorithm) {
     r.best_cost = best_cost_;
     r.evaluations = evaluations_;
     r.wall_time_s = elapsed_s();
-    // Settle a rule that fired on the last evaluation. A run that spent its whole budget (or
-    // reached its target) says so even if a cancel arrived after its last evaluation: it was
-    // not interrupted.
-    if (!stop_) {
-        if (options_.budget.target && has_best() && best_cost_ <= *options_.budget.target)
-            stop_ = StopReason::target;
-        else if (evaluations_ >= max_evals_)
-            stop_ = StopReason::max_evals;
-    }
-    should_stop();
+    should_stop();  // settle a rule that fired on the last evaluation (target, max_evals)
     r.stop_reason = stop_.value_or(StopReason::converged);
     r.history = std::move(history_);
     r.names = problem_.names;

@@ -85,7 +85,7 @@ TEST(CliOutputs, HistoryToDevStdoutGoesToTheProgramsStdout) {
     // The result first, then the history's CSV on the same stream.
     const auto brace = r.out.rfind("\n}\n");
     ASSERT_NE(brace, std::string::npos) << r.out;
-    EXPECT_NO_THROW((void)Json::parse(r.out.substr(0, brace + 3)));
+    EXPECT_TRUE(Json::parse(r.out.substr(0, brace + 3), nullptr, false).is_object());
     const std::string csv = r.out.substr(brace + 3);
     EXPECT_EQ(csv.rfind("iteration,evaluations,", 0), 0u) << csv;
     EXPECT_EQ(e2e::count_lines(csv), 1u + 2u);  // header and two iterations of 30
@@ -111,4 +111,27 @@ TEST(CliOutputs, ADanglingSymlinkIsABadOutputPathBeforeTheRun) {
     EXPECT_NE(r.err.find("--history"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("symbolic link"), std::string::npos) << r.err;
     EXPECT_TRUE(r.out.empty());
+}
+
+// A scenario's name reaches file names (tuner --ioh) only as letters, digits, '-', '_' and '.':
+// "../../../escaped/x y" must not write outside the --ioh folder.
+TEST(CliOutputs, AScenarioNameWithSlashesStaysInsideTheIohFolder) {
+    const std::string dir = e2e::temp_dir();
+    std::string text = e2e::read_file(e2e::source_path("data/scenarios/paper-nominal.json"));
+    const std::string key = "\"name\": \"paper-nominal\"";
+    const auto at = text.find(key);
+    ASSERT_NE(at, std::string::npos) << "the shipped scenario's name line changed";
+    text.replace(at, key.size(), "\"name\": \"../../../escaped/x y\"");
+    e2e::write_file(dir + "/s.json", text);
+    std::vector<std::string> args = tune_args({"--ioh", dir + "/a/b/ioh"});
+    args[9] = dir + "/s.json";  // the --scenario value
+    const auto r = e2e::run("tuner", args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    // unsanitised, data_f1_NAME_stsmc/ would resolve to a/b/escaped/
+    EXPECT_FALSE(e2e::exists(dir + "/a/b/escaped")) << "a name escaped the --ioh folder";
+    EXPECT_TRUE(e2e::exists(dir + "/a/b/ioh/IOHprofiler_f1_.._.._.._escaped_x_y_stsmc.info"));
+    EXPECT_TRUE(
+        e2e::exists(dir + "/a/b/ioh/data_f1_.._.._.._escaped_x_y_stsmc/IOHprofiler_f1_DIM3.dat"));
+    // The printed problem line keeps the name as the scenario gives it.
+    EXPECT_NE(r.out.find("../../../escaped/x y"), std::string::npos) << r.out;
 }

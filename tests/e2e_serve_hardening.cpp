@@ -325,14 +325,17 @@ TEST(ServeHardening, CancelStopsALongBatchAndASecondSignalEndsAtOnce) {
     EXPECT_EQ(end["status"], "cancelled") << end.dump();
     EXPECT_LT(now_s() - t0, e2e::scaled_timeout(3.0));
 
-    // Another long job, then SIGTERM twice: the process ends at once (128 + SIGTERM), without
-    // the clean stop's last line.
+    // Another long job, then two signals: the process ends at once (128 + the second signal),
+    // without the clean stop's last line. Two different signals, sent while the server is
+    // stopped, are both pending when it resumes (two SIGTERMs could merge into one).
     ASSERT_EQ(c.post("/v1/jobs", heavy).status, 201);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ::kill(server.pid(), SIGSTOP);
     ::kill(server.pid(), SIGTERM);
-    ::kill(server.pid(), SIGTERM);
+    ::kill(server.pid(), SIGINT);
+    ::kill(server.pid(), SIGCONT);
     const int code = server.stop(10);
-    EXPECT_EQ(code, 128 + SIGTERM);
+    EXPECT_TRUE(code == 128 + SIGTERM || code == 128 + SIGINT) << code;
     EXPECT_EQ(server.stdout_text().find("tuner serve: stopped"), std::string::npos);
 }
 
@@ -347,4 +350,29 @@ TEST(ServeHardening, ASecondServerOnTheSameStoreRefusesToStart) {
     EXPECT_NE(out.find("--db"), std::string::npos) << out;
     EXPECT_EQ(out.find("listening"), std::string::npos) << out;
     EXPECT_TRUE(first.running());
+}
+
+// `tuner fetch --history` prints the result first, then writes the file: a full disk there
+// (/dev/full fails every write with ENOSPC) names the flag and the file and exits 1.
+TEST(ServeHardening, FetchPrintsTheResultBeforeALateHistoryWriteFails) {
+    TempDir tmp;
+    Server server(tmp.dir, {"--db", tmp.path("jobs.db")});
+    Client c(server.port());
+    const auto created = c.post("/v1/jobs", kJob);
+    ASSERT_EQ(created.status, 201) << created.body;
+    const auto id = created.json()["id"].get<std::int64_t>();
+    ASSERT_EQ(c.wait_job(id)["status"], "done");
+    int rc = 0;
+    const std::string out = run_tuner(
+        {"fetch", std::to_string(id), "--server", server.url(), "--history", "/dev/full"}, &rc);
+    EXPECT_EQ(rc, 1) << out;
+    // stdout (the result, whole) then stderr's one line
+    const auto end = out.find("\n}\n");
+    ASSERT_NE(end, std::string::npos) << out;
+    const Json result = Json::parse(out.substr(0, end + 3), nullptr, false);
+    ASSERT_TRUE(result.is_object()) << out;
+    EXPECT_EQ(result["evaluations"], 30);
+    const std::string err = out.substr(end + 3);
+    EXPECT_NE(err.find("--history: /dev/full"), std::string::npos) << err;
+    EXPECT_NE(err.find("No space left"), std::string::npos) << err;
 }

@@ -231,3 +231,27 @@ TEST(CliSignals, TunerSigintWritesBestSoFarAndExits130) { tuner_case(SIGINT, 130
 TEST(CliSignals, TunerSigtermWritesBestSoFarAndExits143) { tuner_case(SIGTERM, 143); }
 TEST(CliSignals, CompareSigintWritesReportAndExits130) { compare_case(SIGINT, 130); }
 TEST(CliSignals, CompareSigtermWritesReportAndExits143) { compare_case(SIGTERM, 143); }
+
+// A second signal ends tuner at once: no best-so-far printed, no history written, exit 128 + the
+// signal. Two different signals are sent while the process is stopped, so both are pending when
+// it resumes (two of the same kind could merge into one).
+TEST(CliSignals, ASecondSignalEndsTunerAtOnce) {
+    Tmp t;
+    const std::string hist = t.path("h.csv");
+    e2e::Process p =
+        e2e::start("tuner", {"--algo", "pso", "--controller", "stsmc", "--max-evals", "100000000",
+                             "--time-limit", "60", "--threads", "1", "--json", "--history", hist,
+                             "--scenario", e2e::source_path("data/scenarios/paper-nominal.json")});
+    ASSERT_TRUE(e2e::wait_until_catching(p, SIGTERM, kStartTimeout));
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    e2e::send_signal(p, SIGSTOP);
+    e2e::send_signal(p, SIGTERM);
+    e2e::send_signal(p, SIGINT);
+    e2e::send_signal(p, SIGCONT);
+    const e2e::Finished r = e2e::finish(p, kStopTimeout);
+    ASSERT_TRUE(r.exited) << describe(r);
+    EXPECT_TRUE(r.exit_code == 130 || r.exit_code == 143) << describe(r);
+    EXPECT_EQ(r.out.find("best_cost"), std::string::npos) << "the clean stop ran: " << r.out;
+    EXPECT_FALSE(e2e::exists(hist));
+    expect_no_temp_files(t.dir);
+}

@@ -21,7 +21,7 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
         ->check(whole_number());
     app.add_option("--max-evals", t.max_evals,
                    "evaluation budget (default: the algorithm's own, 3000 for the paper's PSO)")
-        ->check(whole_number());
+        ->check(whole_number(/*saturate=*/true));
     app.add_option("--time-limit", t.time_limit, "seconds after which no new evaluation starts");
     app.add_option("--target", t.target, "stop at the first cost at or below this");
     app.add_option("--swarm", t.swarm, "PSO swarm size (default 30)")->check(whole_number());

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <csignal>
@@ -40,6 +41,11 @@ namespace {
 // last guard).
 constexpr std::size_t kMaxErrorLine = 2000;
 
+constexpr const char* kEmptyValue = "empty value (give one, or leave the flag out)";
+
+// The errno of the first failed flush of stdout (a later check finds only the error flag).
+int g_stdout_errno = 0;
+
 std::string one_line(std::string s) {
     if (s.size() > kMaxErrorLine)
         s = s.substr(0, kMaxErrorLine) + fmt::format("... ({} characters in all)", s.size());
@@ -64,10 +70,10 @@ volatile std::sig_atomic_t g_signal = 0;
 
 extern "C" void on_cancel_signal(int sig) {
     // A second signal ends the program at once (the first one asked for a clean stop that
-    // the user does not want to wait for). _exit is async-signal-safe.
-    if (g_cancel.load()) ::_exit(sig == SIGINT ? 130 : 143);
+    // the user does not want to wait for). _exit is async-signal-safe. One exchange: of two
+    // signals handled at the same time on two threads, one is the second.
+    if (g_cancel.exchange(true)) ::_exit(sig == SIGINT ? 130 : 143);
     g_signal = sig;
-    g_cancel.store(true);
 }
 }  // namespace
 
@@ -114,9 +120,8 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
         }
         const int rc = body();
         // Results go to stdout: a failed write there is a failed run, not a success.
-        errno = 0;
-        if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
-            const int err = errno;
+        if (!flush_stdout()) {
+            const int err = g_stdout_errno;
             report(kExitFailure, fmt::format("{}: error: stdout: write failed: {}", program,
                                              err ? std::strerror(err) : "an earlier write failed"));
             return rc == kExitOk ? kExitFailure : rc;
@@ -320,13 +325,26 @@ void write_output_flag(const std::string& flag, const std::string& path,
     }
 }
 
+std::string file_name_part(std::string name) {
+    for (char& c : name)
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
+            c = '_';
+    return name;
+}
+
+bool flush_stdout() {
+    errno = 0;
+    if (std::fflush(stdout) == 0 && !std::ferror(stdout)) return true;
+    if (g_stdout_errno == 0) g_stdout_errno = errno;
+    return false;
+}
+
 void reject_empty_values(CLI::App& app) {
     for (CLI::Option* opt : app.get_options()) {
         if (opt->get_type_size() == 0) continue;  // a flag
         opt->check(CLI::Validator(
             [](std::string& value) {
-                return value.empty() ? std::string("empty value (give one, or leave the flag out)")
-                                     : std::string();
+                return value.empty() ? std::string(kEmptyValue) : std::string();
             },
             "", "NONEMPTY"));
     }
@@ -334,17 +352,28 @@ void reject_empty_values(CLI::App& app) {
         reject_empty_values(*sub);
 }
 
-CLI::Validator whole_number() {
+CLI::Validator whole_number(bool saturate) {
     return CLI::Validator(
-        [](std::string& value) {
+        [saturate](std::string& value) {
+            if (value.empty()) return std::string(kEmptyValue);
             std::int64_t x = 0;
             const char* first = value.data();
             const char* last = value.data() + value.size();
             if (first != last && *first == '+') ++first;
             const auto [ptr, ec] = std::from_chars(first, last, x);
+            if (ec == std::errc::result_out_of_range && saturate && *first != '-') {
+                std::uint64_t u = 0;  // up to 2^64 - 1 ("no cap"): the largest int64, said aloud
+                const auto [uptr, uec] = std::from_chars(first, last, u);
+                if (uec == std::errc() && uptr == last) {
+                    value = std::to_string(std::numeric_limits<std::int64_t>::max());
+                    return std::string();
+                }
+            }
             if (ec == std::errc::result_out_of_range)
                 return fmt::format("'{}' is out of range (at most {})", capped(value),
-                                   std::numeric_limits<std::int64_t>::max());
+                                   saturate
+                                       ? std::string("18446744073709551615")
+                                       : std::to_string(std::numeric_limits<std::int64_t>::max()));
             if (ec != std::errc() || ptr != last || first == last)
                 return fmt::format("'{}' is not a whole number", capped(value));
             return std::string();

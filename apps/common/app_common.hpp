@@ -89,6 +89,11 @@ std::vector<double> parse_number_list(const std::string& flag, const std::string
 nlohmann::ordered_json metrics_json(const Metrics& m);
 nlohmann::ordered_json optional_number(std::optional<double> x);
 
+// A name (a scenario's, a problem's, an algorithm's) as part of a file name: every character but
+// letters, digits, '-', '_' and '.' becomes '_', so "step/5 s" gives "step_5_s" and no name can
+// reach another folder ("../x" gives ".._x", one name in the output folder).
+std::string file_name_part(std::string name);
+
 // Gains as "c=6.8089 k1=4.9999 k2=3.7992".
 std::string format_gains(ControllerKind controller, const std::vector<double>& gains);
 // A two-column table of the metrics for people.
@@ -101,7 +106,12 @@ void check_output_flag(const std::string& flag, const std::string& path);
 void reject_empty_values(CLI::App& app);
 // A validator for integer options: the text must be a whole number that fits in 64 bits (CLI11
 // alone clamps 2^63 and above to 2^63 - 1 silently). The range itself is checked by the caller.
-CLI::Validator whole_number();
+// `saturate` (budgets such as --max-evals): 2^63 up to 2^64 - 1 are taken as 2^63 - 1, which no
+// run reaches either ("no cap"); a seed is never saturated (it would name another run).
+CLI::Validator whole_number(bool saturate = false);
+// fflush(stdout); false when it (or an earlier write to stdout) failed. The first failure's
+// errno is kept for the check run_guarded makes at the end.
+bool flush_stdout();
 
 // --log-level LEVEL, for every program.
 void add_log_level(CLI::App& app, std::string& level);

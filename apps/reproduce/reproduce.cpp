@@ -283,7 +283,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             csv);
     }
     auto traj_name = [](const std::string& scenario, ControllerKind c, const char* which) {
-        return fmt::format("traj_{}_{}_{}", scenario, controller_name(c), which);
+        return fmt::format("traj_{}_{}_{}", file_name_part(scenario), controller_name(c), which);
     };
     nlohmann::ordered_json trajectories;
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {

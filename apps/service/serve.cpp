@@ -514,8 +514,7 @@ std::atomic<bool> g_stop_signal{false};
 // The first SIGINT/SIGTERM stops the server cleanly; a second one ends the process at once
 // (the job store is transactional: a job then running is found "interrupted" at the next start).
 extern "C" void on_stop_signal(int sig) {
-    if (g_stop_signal.load()) ::_exit(128 + sig);
-    g_stop_signal.store(true);
+    if (g_stop_signal.exchange(true)) ::_exit(128 + sig);  // one exchange: two at once, one ends
 }
 
 std::optional<std::int64_t> parse_id(const std::string& text) {

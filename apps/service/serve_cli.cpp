@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -154,7 +155,7 @@ int print_result(const ojson& job) {
     const std::string status = job.value("status", "");
     if (job.contains("result") && !job["result"].is_null())
         std::puts(job["result"].dump(2).c_str());
-    std::fflush(stdout);
+    app::flush_stdout();
     if (status == "done") return app::kExitOk;
     std::fprintf(stderr, "tuner: failure: job %lld is %s%s%s\n",
                  static_cast<long long>(job.value("id", 0LL)), status.c_str(),
@@ -287,20 +288,24 @@ std::optional<int> run_service_command(ServiceCommands& c) {
         const std::string path = job_path(c.job_id);
         if (!c.history_path.empty()) app::check_output_flag("--history", c.history_path);
         ojson job = c.wait ? wait_for_end(client, path) : client.get_json(path);
+        std::optional<std::string> history;
         if (!c.history_path.empty()) {
             const bool json = c.history_path.ends_with(".json");
-            app::write_output_flag(
-                "--history", c.history_path,
-                client.get(path + "/history", json ? "application/json" : "text/csv"));
+            history = client.get(path + "/history", json ? "application/json" : "text/csv");
             if (job.contains("result") && job["result"].is_object())
                 job["result"]["history"] = c.history_path;
         }
+        // As `tuner` does: the result first, then the file, so that a late write failure (a full
+        // disk) names the flag and the file and exits 1 without losing the printed result.
         if (job["result"].is_null()) {
+            if (history) app::write_output_flag("--history", c.history_path, *history);
             std::fprintf(stderr, "tuner: failure: job %s is %s; it has no result\n",
                          c.job_id.c_str(), job.value("status", "").c_str());
             return app::kExitFailure;
         }
-        return print_result(job);
+        const int rc = print_result(job);
+        if (history) app::write_output_flag("--history", c.history_path, *history);
+        return rc;
     }
     return std::nullopt;
 }

@@ -271,12 +271,7 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
 
 namespace {
 
-std::string sanitize(std::string s) {
-    for (char& c : s)
-        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
-            c = '_';
-    return s;
-}
+std::string sanitize(const std::string& s) { return file_name_part(s); }
 
 std::string fmt_cost(double x) {
     return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("inf");
