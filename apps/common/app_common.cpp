@@ -18,8 +18,8 @@
 
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
-#include "core/version.hpp"
 #include "core/json_reader.hpp"
+#include "core/version.hpp"
 
 // Baked in by apps/common/CMakeLists.txt: the source tree, the build tree's bin/ folder, and the
 // installed data folder relative to the installed bin/ folder.
