@@ -31,6 +31,26 @@ double now_s() {
 
 thread_local bool tl_close_after = false;
 
+// A refused request's body was not read: closing at once would reset the connection (a close
+// with unread bytes sends RST) and a client still sending would never read the answer. Half-
+// close instead, then read and drop what it still sends: at most 1 s and 4 MiB.
+void drain_before_close(int fd) {
+    ::shutdown(fd, SHUT_WR);
+    char buf[16384];
+    std::size_t total = 0;
+    const double end = now_s() + 1.0;
+    while (total < (std::size_t{4} << 20)) {
+        const double left = end - now_s();
+        if (left <= 0) break;
+        pollfd p{fd, POLLIN, 0};
+        if (::poll(&p, 1, static_cast<int>(left * 1000) + 1) <= 0) break;
+        const ssize_t n = ::recv(fd, buf, sizeof buf, MSG_DONTWAIT);
+        if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) continue;
+        if (n <= 0) break;  // the client's end, or an error
+        total += static_cast<std::size_t>(n);
+    }
+}
+
 // accept() runs each new socket through the task queue: here, at once, in the accept thread
 // (GatedServer::process_and_close_socket only hands the socket to the gate).
 struct InlineQueue : httplib::TaskQueue {
@@ -206,14 +226,15 @@ struct GatedServer::Impl {
     }
 
     // Forgets the connection (counts included) and closes it, after an optional canned answer.
-    void release(const Conn& c, const std::string& answer = {}) {
+    void release(const Conn& c, const std::string& answer = {}, bool drain = false) {
+        if (!answer.empty())
+            ::send(c.fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (drain) drain_before_close(c.fd);  // still counted: the per-client cap holds
         {
             std::lock_guard lk(m);
             --total;
             if (--per_client[c.ip] <= 0) per_client.erase(c.ip);
         }
-        if (!answer.empty())
-            ::send(c.fd, answer.data(), answer.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
         ::shutdown(c.fd, SHUT_RDWR);
         ::close(c.fd);
     }
@@ -374,7 +395,7 @@ struct GatedServer::Impl {
         bool closed = false;
         const bool ok = server.process_request(strm, last, closed, nullptr);
         if (!ok || closed || last || tl_close_after || stopping.load()) {
-            release(c);
+            release(c, {}, ok && tl_close_after && !stopping.load());
             return;
         }
         c.idle = true;
