@@ -216,6 +216,44 @@ std::vector<JobRecord> JobStore::list(const std::string& status, std::size_t lim
     return out;
 }
 
+std::vector<JobSummary> JobStore::summaries(const std::string& status, std::size_t limit,
+                                            std::int64_t before) {
+    std::lock_guard lock(mutex_);
+    const std::string sql = fmt::format(
+        "SELECT id, status, json_remove(request, '$.scenario'), json_type(request, '$.scenario'),"
+        " CASE json_type(request, '$.scenario') WHEN 'text' THEN json_extract(request, "
+        "'$.scenario') WHEN 'object' THEN json_extract(request, '$.scenario.name') END,"
+        " algorithm, created_at, started_at, finished_at, iteration, evaluations, best_cost,"
+        " best_gains, error, attempts FROM jobs WHERE id < ? {} ORDER BY id DESC LIMIT ?",
+        status.empty() ? "" : "AND status = ?");
+    Stmt s(db_, sql.c_str());
+    int i = 1;
+    s.bind(i++, before);
+    if (!status.empty()) s.bind(i++, status);
+    s.bind(i, static_cast<std::int64_t>(limit));
+    std::vector<JobSummary> out;
+    while (s.step()) {
+        JobSummary j;
+        j.id = s.i64(0);
+        j.status = s.text(1);
+        j.request = nlohmann::ordered_json::parse(s.text(2));
+        j.inline_scenario = s.text(3) == "object";
+        if (!s.is_null(4)) j.scenario_name = s.text(4);
+        j.algorithm = s.text(5);
+        j.created_at = s.real(6);
+        j.started_at = s.opt_real(7);
+        j.finished_at = s.opt_real(8);
+        j.iteration = static_cast<std::uint64_t>(s.i64(9));
+        j.evaluations = static_cast<std::uint64_t>(s.i64(10));
+        j.best_cost = s.opt_real(11);
+        j.best_gains = parse_gains(s.text(12));
+        j.error = s.text(13);
+        j.attempts = static_cast<int>(s.i64(14));
+        out.push_back(std::move(j));
+    }
+    return out;
+}
+
 std::size_t JobStore::count(const std::string& status) {
     std::lock_guard lock(mutex_);
     Stmt s(db_, status.empty() ? "SELECT COUNT(*) FROM jobs"

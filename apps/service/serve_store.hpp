@@ -36,6 +36,24 @@ struct JobRecord {
     int attempts = 0;
 };
 
+// What the job list shows of a job: everything but the inline scenario and the result, which
+// can be megabytes (a summary is read without them: SQLite's json_remove, not a parse here).
+struct JobSummary {
+    std::int64_t id = 0;
+    std::string status;
+    nlohmann::ordered_json request;            // the request without "scenario"
+    std::optional<std::string> scenario_name;  // a shipped name, or an inline scenario's "name"
+    bool inline_scenario = false;
+    std::string algorithm;
+    double created_at = 0;
+    std::optional<double> started_at, finished_at;
+    std::uint64_t iteration = 0, evaluations = 0;
+    std::optional<double> best_cost;
+    std::vector<double> best_gains;
+    std::string error;
+    int attempts = 0;
+};
+
 class JobStore {
   public:
     // Opens (creating if needed) the database; throws std::runtime_error naming the file.
@@ -49,6 +67,10 @@ class JobStore {
     std::optional<JobRecord> get(std::int64_t id);
     // Newest first; status empty: all.
     std::vector<JobRecord> list(const std::string& status, std::size_t limit);
+    // Summaries, newest first, of the jobs with an id below `before` (a page of the list: the
+    // next page starts below the last id of this one); status empty: all.
+    std::vector<JobSummary> summaries(const std::string& status, std::size_t limit,
+                                      std::int64_t before);
     std::size_t count(const std::string& status);
 
     // queued → running: progress and history start afresh, attempts + 1.
