@@ -207,7 +207,8 @@ double job_work(const JobRequest& job) {
 
 namespace {
 
-// What a running (or queued) job shows its SSE listeners.
+// What a running (or queued) job shows its SSE listeners (its own stream and the multiplexed
+// one, /v1/events).
 struct LiveJob {
     std::mutex m;
     std::condition_variable cv;
@@ -265,6 +266,38 @@ ojson job_json(const JobRecord& r, bool with_result) {
     return j;
 }
 
+// A job list entry: job_json's shape without the result, and with the request's scenario as its
+// name only ({"name": ..., "inline": true} for an inline one; GET /v1/jobs/ID has it whole).
+ojson summary_json(const JobSummary& r) {
+    std::vector<std::string> names;
+    gain_names_of(r.request, names);
+    ojson request = r.request;
+    if (r.inline_scenario)
+        request["scenario"] = ojson{
+            {"name", r.scenario_name ? ojson(*r.scenario_name) : ojson(nullptr)}, {"inline", true}};
+    else
+        request["scenario"] = r.scenario_name ? ojson(*r.scenario_name) : ojson(nullptr);
+    ojson j;
+    j["id"] = r.id;
+    j["status"] = r.status;
+    j["created_at"] = iso_time(r.created_at);
+    j["started_at"] = iso_time(r.started_at);
+    j["finished_at"] = iso_time(r.finished_at);
+    j["attempts"] = r.attempts;
+    j["algorithm"] = r.algorithm;
+    j["request"] = std::move(request);
+    ojson p;
+    p["iteration"] = r.iteration;
+    p["evaluations"] = r.evaluations;
+    p["max_evals"] = r.request.contains("max_evals") ? r.request["max_evals"] : ojson(nullptr);
+    p["best_cost"] = r.best_cost ? ojson(*r.best_cost) : ojson(nullptr);
+    p["best_gains"] = r.best_gains;
+    p["gain_names"] = names;
+    j["progress"] = std::move(p);
+    j["error"] = r.error.empty() ? ojson(nullptr) : ojson(r.error);
+    return j;
+}
+
 std::string error_body(const std::string& field, const std::string& message) {
     ojson j;
     j["error"] = message;
@@ -286,6 +319,7 @@ class Service {
             }
         }
         for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { worker_loop(); });
+        retry_thread_ = std::thread([this] { retry_loop(); });
     }
 
     // Stops taking jobs, interrupts the running ones (best-so-far kept, status interrupted) and
@@ -298,14 +332,32 @@ class Service {
             for (auto& [id, live] : live_) live->cancel = true;
         }
         cv_.notify_all();
+        bump(/*stopping=*/true);  // the event streams end
         for (auto& t : workers_) t.join();
         workers_.clear();
-        std::lock_guard lk(m_);
-        for (auto& [id, live] : live_) {
-            std::lock_guard l2(live->m);
-            live->ended = true;
-            live->cv.notify_all();
+        {
+            std::lock_guard lk(retry_m_);
+            retry_stop_ = true;
         }
+        retry_cv_.notify_all();
+        if (retry_thread_.joinable()) retry_thread_.join();
+        retry_unrecorded();  // a last try; what still fails is found "interrupted" at the next
+                             // start
+        for (const auto& [id, end] : unrecorded()) {
+            spdlog::error(
+                "job {}: its end ({}{}{}) could not be recorded in the job store; the next start "
+                "finds it interrupted",
+                id, end.status, end.error.empty() ? "" : ": ", end.error);
+        }
+        {
+            std::lock_guard lk(m_);
+            for (auto& [id, live] : live_) {
+                std::lock_guard l2(live->m);
+                live->ended = true;
+                live->cv.notify_all();
+            }
+        }
+        bump();
     }
 
     bool stopping() const {
@@ -331,10 +383,19 @@ class Service {
             throw RequestError{
                 429, "",
                 fmt::format("queue full ({} jobs waiting); try again later", queue_.size())};
-        const std::int64_t id = store_.insert(jr.normalized, jr.algorithm, now_s());
+        std::int64_t id = 0;
+        try {
+            id = store_.insert(jr.normalized, jr.algorithm, now_s());
+        } catch (const std::exception& e) {
+            throw RequestError{503, "",
+                               fmt::format("the job store cannot take the job ({}); try again "
+                                           "later",
+                                           e.what())};
+        }
         live_[id] = std::make_shared<LiveJob>();
         queue_.push_back(id);
         cv_.notify_one();
+        bump();
         return ojson{{"id", id}, {"status", "queued"}};
     }
 
@@ -347,8 +408,8 @@ class Service {
             queue_.erase(it);
             auto live = live_[id];
             live_.erase(id);
+            record_end(id, "cancelled", std::nullopt, "cancelled before it started");
             lk.unlock();
-            store_.finish(id, "cancelled", std::nullopt, "cancelled before it started", now_s());
             end_live(live, "cancelled");
             return "cancelled";
         }
@@ -371,13 +432,116 @@ class Service {
     }
     int running() const { return running_.load(); }
 
+    // A job's end that the store could not take yet (a full disk): what the API shows meanwhile.
+    struct UnrecordedEnd {
+        std::string status;
+        std::optional<ojson> result;
+        std::string error;
+        double finished_at = 0;
+    };
+    std::map<std::int64_t, UnrecordedEnd> unrecorded() const {
+        std::lock_guard lk(retry_m_);
+        return unrecorded_;
+    }
+    // The stored record, with its end if that is still waiting for the store: a job whose end
+    // could not be written is shown ended (failed, with the store's error), never "running".
+    void overlay(JobRecord& r) const {
+        std::lock_guard lk(retry_m_);
+        const auto it = unrecorded_.find(r.id);
+        if (it == unrecorded_.end()) return;
+        r.status = it->second.status;
+        r.error = it->second.error;
+        r.result = it->second.result;
+        r.finished_at = it->second.finished_at;
+    }
+    void overlay(JobSummary& r) const {
+        std::lock_guard lk(retry_m_);
+        const auto it = unrecorded_.find(r.id);
+        if (it == unrecorded_.end()) return;
+        r.status = it->second.status;
+        r.error = it->second.error;
+        r.finished_at = it->second.finished_at;
+    }
+
+    // The live jobs (queued or running), by id.
+    std::vector<std::pair<std::int64_t, std::shared_ptr<LiveJob>>> live_jobs() const {
+        std::lock_guard lk(m_);
+        return {live_.begin(), live_.end()};
+    }
+    // Waits until something a live job shows has changed since `seen` (a row, a status, a job
+    // added or ended), or `timeout`, or the server stops; returns the current version.
+    std::uint64_t wait_change(std::uint64_t seen, std::chrono::milliseconds timeout) {
+        std::unique_lock lk(bus_m_);
+        bus_cv_.wait_for(lk, timeout, [&] { return bus_version_ != seen || bus_stopping_; });
+        return bus_version_;
+    }
+
   private:
-    static void end_live(const std::shared_ptr<LiveJob>& live, const std::string& status) {
+    void bump(bool stopping = false) {
+        {
+            std::lock_guard lk(bus_m_);
+            ++bus_version_;
+            bus_stopping_ = bus_stopping_ || stopping;
+        }
+        bus_cv_.notify_all();
+    }
+
+    void end_live(const std::shared_ptr<LiveJob>& live, const std::string& status) {
         if (!live) return;
-        std::lock_guard l(live->m);
-        live->status = status;
-        live->ended = true;
-        live->cv.notify_all();
+        {
+            std::lock_guard l(live->m);
+            live->status = status;
+            live->ended = true;
+            live->cv.notify_all();
+        }
+        bump();
+    }
+
+    // store_.finish, or, when the store fails (a full disk), the end kept in memory and shown by
+    // the API (overlay) until the retry thread has written it.
+    void record_end(std::int64_t id, const std::string& status, const std::optional<ojson>& result,
+                    const std::string& error) {
+        const double t = now_s();
+        try {
+            store_.finish(id, status, result, error, t);
+            return;
+        } catch (const std::exception& e) {
+            spdlog::warn("job {}: cannot record its end ({}) yet: {}; retrying every second", id,
+                         status, e.what());
+        }
+        {
+            std::lock_guard lk(retry_m_);
+            unrecorded_[id] = UnrecordedEnd{status, result, error, t};
+        }
+        retry_cv_.notify_all();
+    }
+
+    // Writes the ends the store refused before; true when none is left.
+    bool retry_unrecorded() {
+        for (const auto& [id, end] : unrecorded()) {
+            try {
+                store_.finish(id, end.status, end.result, end.error, end.finished_at);
+            } catch (const std::exception&) {
+                continue;  // still failing: the next round
+            }
+            spdlog::info("job {}: its end ({}) is now recorded", id, end.status);
+            std::lock_guard lk(retry_m_);
+            unrecorded_.erase(id);
+        }
+        std::lock_guard lk(retry_m_);
+        return unrecorded_.empty();
+    }
+
+    void retry_loop() {
+        std::unique_lock lk(retry_m_);
+        for (;;) {
+            retry_cv_.wait_for(lk, std::chrono::seconds(1));
+            if (retry_stop_) return;
+            if (unrecorded_.empty()) continue;
+            lk.unlock();
+            retry_unrecorded();
+            lk.lock();
+        }
     }
 
     void worker_loop() {
@@ -400,24 +564,27 @@ class Service {
                 ++running_;
             }
             run_job(id, live);
-            {
-                std::lock_guard lk(m_);
-                live_.erase(id);
-                --running_;
-            }
+            --running_;
+            bump();
         }
     }
 
     void run_job(std::int64_t id, const std::shared_ptr<LiveJob>& live) {
         std::string status = "failed", error;
         std::optional<ojson> result;
+        std::string store_error;  // the first failed progress write: the job stops and fails
         try {
-            store_.mark_running(id, now_s());
+            try {
+                store_.mark_running(id, now_s());
+            } catch (const std::exception& e) {
+                throw std::runtime_error(fmt::format("the job could not start: {}", e.what()));
+            }
             {
                 std::lock_guard l(live->m);
                 live->status = "running";
                 live->cv.notify_all();
             }
+            bump();
             const auto rec = store_.get(id);
             if (!rec) throw std::runtime_error("job vanished from the store");
             const JobRequest jr = parse_job_request(rec->request, scenario_dir_);
@@ -426,15 +593,30 @@ class Service {
             const app::TuneOutcome out = app::run_tuning(
                 jr.tune,
                 [&](const opt::HistoryRow& row) {
-                    store_.append_progress(id, row);
-                    std::lock_guard l(live->m);
-                    live->rows.push_back(row);
-                    live->cv.notify_all();
+                    if (store_error.empty()) {
+                        try {
+                            store_.append_progress(id, row);
+                        } catch (const std::exception& e) {
+                            // A history the store does not have is no result to keep running
+                            // for: stop here (best-so-far kept) and fail with the store's error.
+                            store_error = e.what();
+                            live->cancel = true;
+                        }
+                    }
+                    {
+                        std::lock_guard l(live->m);
+                        live->rows.push_back(row);
+                        live->cv.notify_all();
+                    }
+                    bump();
                 },
                 &live->cancel, /*with_sensitivity=*/true);
             result = app::tune_result_json(jr.tune, out, std::nullopt);
             const bool stopped = out.result.stop_reason == opt::StopReason::interrupted;
-            if (stopped && live->user_cancel)
+            if (!store_error.empty())
+                error = fmt::format("the job's progress could not be recorded ({}); it was stopped",
+                                    store_error);
+            else if (stopped && live->user_cancel)
                 status = "cancelled";
             else if (stopped && live->cancel)
                 status = "interrupted", error = "the server stopped while the job ran";
@@ -447,12 +629,14 @@ class Service {
         } catch (const std::exception& e) {
             error = e.what();
         }
-        try {
-            store_.finish(id, status, result, error, now_s());
-        } catch (const std::exception& e) {
-            spdlog::error("job {}: cannot record the end: {}", id, e.what());
+        {
+            // One step for a cancel (which looks in live_ under m_): the job is live, or it has
+            // ended and its end is in the store or in the overlay, never in between.
+            std::lock_guard lk(m_);
+            record_end(id, status, result, error);
+            live_.erase(id);
         }
-        spdlog::info("job {}: {}", id, status);
+        spdlog::info("job {}: {}{}{}", id, status, error.empty() ? "" : ": ", error);
         end_live(live, status);
     }
 
@@ -466,6 +650,17 @@ class Service {
     bool stopping_ = false;
     std::vector<std::thread> workers_;
     std::atomic<int> running_{0};
+    // ends waiting for the store (guarded by retry_m_), and the thread that retries them
+    mutable std::mutex retry_m_;
+    std::condition_variable retry_cv_;
+    std::map<std::int64_t, UnrecordedEnd> unrecorded_;
+    std::thread retry_thread_;
+    bool retry_stop_ = false;  // guarded by retry_m_
+    // the change counter the multiplexed event stream waits on
+    std::mutex bus_m_;
+    std::condition_variable bus_cv_;
+    std::uint64_t bus_version_ = 0;
+    bool bus_stopping_ = false;
 };
 
 std::string sse_event(const char* event, const ojson& data,
@@ -892,15 +1087,35 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
                                           "limit: must be an integer in 1..1000");
                     limit = static_cast<std::size_t>(*v);
                 }
+                // Pages: ?before=ID lists the jobs below ID; next_before is the next page's.
+                std::int64_t before = std::numeric_limits<std::int64_t>::max();
+                if (req.has_param("before")) {
+                    const auto v = parse_id(req.get_param_value("before"));
+                    if (!v || req.get_param_value("before").empty())
+                        return send_error(res, 400, "before",
+                                          "before: must be a job id (the next_before of a page)");
+                    before = *v;
+                }
+                // Summaries only: an inline scenario or a result can be megabytes each.
+                auto rows = store.summaries(status, limit + 1, before);
+                const bool more = rows.size() > limit;
+                if (more) rows.resize(limit);
                 ojson jobs = ojson::array();
-                for (const auto& r : store.list(status, limit)) jobs.push_back(job_json(r, false));
-                send_json(res, 200, ojson{{"jobs", std::move(jobs)}});
+                for (auto& r : rows) {
+                    service.overlay(r);
+                    if (!status.empty() && r.status != status) continue;  // its end came since
+                    jobs.push_back(summary_json(r));
+                }
+                send_json(res, 200,
+                          ojson{{"jobs", std::move(jobs)},
+                                {"next_before", more ? ojson(rows.back().id) : ojson(nullptr)}});
             }));
 
     auto find_job = [&](const httplib::Request& req,
                         httplib::Response& res) -> std::optional<JobRecord> {
         const auto id = parse_id(req.matches[1]);
         std::optional<JobRecord> rec = id ? store.get(*id) : std::nullopt;
+        if (rec) service.overlay(*rec);
         if (!rec)
             send_error(res, 404, "id", fmt::format("id: no job {}", std::string(req.matches[1])));
         return rec;
@@ -940,7 +1155,8 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
             res.set_header("X-Accel-Buffering", "no");
             auto live = service.live(rec->id);
             if (!live) {  // ended (or left from before a restart): the stored history, then the end
-                const auto now = store.get(rec->id);
+                auto now = store.get(rec->id);
+                if (now) service.overlay(*now);
                 std::string body;
                 std::size_t i = 0;
                 for (const auto& row : store.history(rec->id))
@@ -981,13 +1197,86 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
                 [&sse_clients](bool) { sse_clients.fetch_sub(1); });
         }));
 
+    // Every live job's progress on one stream (a browser opens at most six connections to a
+    // server: one stream per job froze the dashboard at six live jobs). Each event names its job:
+    //   event: status    data: {"job": ID, "status": "queued" | "running"}
+    //   event: progress  data: {"job": ID, "index": N, iteration, evaluations, ...}  (N from 0)
+    //   event: end       data: {"job": ID, "status": final status}
+    // A job that is live when the stream opens comes with all its rows so far; a job that ended
+    // before is not on it (its history is at /v1/jobs/ID/history).
+    svr.Get("/v1/events", guarded([&](const httplib::Request&, httplib::Response& res) {
+                if (sse_clients.fetch_add(1) >= max_sse) {
+                    sse_clients.fetch_sub(1);
+                    return send_error(res, 503, "", "too many event streams open; try again later");
+                }
+                res.set_header("Cache-Control", "no-cache");
+                res.set_header("X-Accel-Buffering", "no");
+                struct Cursor {
+                    std::shared_ptr<LiveJob> live;
+                    std::size_t next = 0;
+                    std::string status;
+                };
+                struct Mux {
+                    std::map<std::int64_t, Cursor> jobs;
+                    std::uint64_t seen = 0;
+                    bool first = true;
+                };
+                auto mux = std::make_shared<Mux>();
+                res.set_chunked_content_provider(
+                    "text/event-stream",
+                    [mux, &service](std::size_t, httplib::DataSink& sink) {
+                        // The version before the snapshot: a change during it wakes the next.
+                        mux->seen = service.wait_change(
+                            mux->seen, std::chrono::milliseconds(mux->first ? 0 : 1000));
+                        mux->first = false;
+                        for (auto& [id, live] : service.live_jobs())
+                            if (!mux->jobs.count(id)) mux->jobs[id] = Cursor{live, 0, ""};
+                        std::string out;
+                        for (auto it = mux->jobs.begin(); it != mux->jobs.end();) {
+                            const std::int64_t id = it->first;
+                            Cursor& c = it->second;
+                            std::vector<opt::HistoryRow> rows;
+                            bool ended = false;
+                            std::string status;
+                            {
+                                std::lock_guard lk(c.live->m);
+                                rows.assign(
+                                    c.live->rows.begin() + static_cast<std::ptrdiff_t>(c.next),
+                                    c.live->rows.end());
+                                ended = c.live->ended;
+                                status = c.live->status;
+                            }
+                            if (!ended && status != c.status)
+                                out += sse_event("status", ojson{{"job", id}, {"status", status}});
+                            c.status = status;
+                            for (const auto& row : rows) {
+                                ojson j = ojson{{"job", id}, {"index", c.next++}};
+                                j.update(row_json(row));
+                                out += sse_event("progress", j);
+                            }
+                            if (ended) {
+                                out += sse_event("end", ojson{{"job", id}, {"status", status}});
+                                it = mux->jobs.erase(it);
+                            } else {
+                                ++it;
+                            }
+                        }
+                        if (out.empty()) out = ": keep-alive\n\n";
+                        if (!sink.write(out.data(), out.size())) return false;
+                        if (service.stopping()) sink.done();
+                        return true;
+                    },
+                    [&sse_clients](bool) { sse_clients.fetch_sub(1); });
+            }));
+
     post_route(R"(/v1/jobs/(\d+)/cancel)", [&](const httplib::Request& req, httplib::Response& res,
                                                const std::string&) {
         const auto rec = find_job(req, res);
         if (!rec) return;
         const auto status = service.cancel(rec->id);
         if (!status) {
-            const auto now = store.get(rec->id);
+            auto now = store.get(rec->id);
+            if (now) service.overlay(*now);
             return send_error(res, 409, "id",
                               fmt::format("id: job {} has already ended ({})", rec->id,
                                           now ? now->status : rec->status));

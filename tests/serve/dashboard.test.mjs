@@ -1,6 +1,8 @@
 // The dashboard of `tuner serve`, end to end in headless Chromium (Debian's /usr/bin/chromium,
 // driven by playwright-core): submit a job from the page and see its curve grow, cancel another
-// with its button, keep a screenshot. Loopback only; the server is always killed at the end.
+// with its button, then ten live jobs at once (the page keeps one event stream and at most one
+// job-list request in flight, and every card's curve grows), keep screenshots. Loopback only;
+// the server is always killed at the end.
 //   node tests/serve/dashboard.test.mjs --tuner build/bin/tuner --artifacts build/test-artifacts
 // Exit 0 pass, 1 fail, 77 skipped (no Chromium or no playwright-core: run scripts/setup.sh).
 // playwright-core is pinned (package-lock.json) at 1.61.1, the last release that runs on Node 18:
@@ -57,7 +59,7 @@ function check(cond, message) {
 
 function startServer() {
   return new Promise((resolvePort, reject) => {
-    server = spawn(tuner, ["serve", "--port", "0", "--db", join(work, "jobs.db"), "--workers", "2", "--log-level", "warn"],
+    server = spawn(tuner, ["serve", "--port", "0", "--db", join(work, "jobs.db"), "--workers", "10", "--log-level", "warn"],
       { stdio: ["ignore", "pipe", "pipe"] });
     let out = "", err = "";
     const timer = setTimeout(() => reject(new Error("tuner serve did not start: " + err)), 10_000);
@@ -99,6 +101,17 @@ async function main() {
   const page = context.pages()[0] || (await context.newPage());
   const errors = [];
   page.on("pageerror", (e) => errors.push(e.message));
+  // The page's requests in flight, by kind: event streams (one per job froze the page at the
+  // browser's six connections per server) and job-list polls (never two at once).
+  const inflight = { events: 0, list: 0 }, most = { events: 0, list: 0 };
+  const kind = (url) => (/\/v1\/(jobs\/\d+\/)?events/.test(url) ? "events" : /\/v1\/jobs\?/.test(url) ? "list" : null);
+  page.on("request", (r) => {
+    const k = kind(r.url());
+    if (k) most[k] = Math.max(most[k], ++inflight[k]);
+  });
+  const settled = (r) => { const k = kind(r.url()); if (k) inflight[k]--; };
+  page.on("requestfinished", settled);
+  page.on("requestfailed", settled);
   await page.goto(base + "/");
   await page.waitForFunction(() => document.querySelector("#health").textContent.startsWith("up"));
   check(await page.evaluate(() => typeof uPlot === "function"), "the page loads uPlot from the server");
@@ -167,8 +180,40 @@ async function main() {
   check(msg.includes("algo: unknown algorithm 'annealing'"), `a bad form shows "${msg}"`);
   await page.fill("#f-algo", "pso");
 
-  await sleep(300);
+  // 5. Ten live jobs at once (the server runs ten workers): every card's curve grows, the job
+  // list and the health line keep updating, and the page holds one event stream.
+  const ids = [];
+  for (let i = 0; i < 10; i++) {
+    const r = await fetch(`${base}/v1/jobs`, {
+      method: "POST", headers: { "Content-Type": "application/json" },
+      body: JSON.stringify({ controller: "stsmc", scenario: "paper-nominal", algo: "pso", seed: 100 + i, max_evals: 300000, time_limit: 90 }),
+    });
+    if (r.status !== 201) throw new Error(`submitting live job ${i}: HTTP ${r.status} ${await r.text()}`);
+    ids.push((await r.json()).id);
+  }
+  const pointsOf = () => page.evaluate((ids) => ids.map((id) => {
+    const el = document.querySelector(`.job[data-job-id="${id}"]`);
+    return el && el.dataset.status === "running" ? Number(el.dataset.points || 0) : -1;
+  }), ids);
+  const before = await waitFor(async () => { const p = await pointsOf(); return p.every((n) => n >= 3) && p; },
+    "all ten cards running with a curve", 60_000);
+  const grown = await waitFor(async () => { const p = await pointsOf(); return p.every((n, i) => n >= before[i] + 5) && p; },
+    "all ten curves to grow", 60_000);
+  check(true, `ten live jobs, every curve grows (points ${before.join(",")} then ${grown.join(",")})`);
+  await page.waitForFunction(() => /\b10 running\b/.test(document.querySelector("#health").textContent), null, { timeout: 30_000 });
+  check(true, `the health line keeps updating: "${await page.textContent("#health")}"`);
+  check(most.events <= 1, `at most one event stream in flight (most seen: ${most.events})`);
   mkdirSync(artifacts, { recursive: true });
+  const liveShot = join(artifacts, "dashboard-live.png");
+  await page.screenshot({ path: liveShot, fullPage: true });
+  console.log(`dashboard screenshot, ten live jobs: ${liveShot}`);
+  for (const id of ids) await page.click(`${card(id)} .cancel-btn`);
+  await page.waitForFunction((ids) => ids.every((id) => document.querySelector(`.job[data-job-id="${id}"]`).dataset.status === "cancelled"),
+    ids, { timeout: 30_000 });
+  check(true, "the ten jobs cancelled from their buttons");
+  check(most.list <= 1, `at most one job-list request in flight (most seen: ${most.list})`);
+
+  await sleep(300);
   const shot = join(artifacts, "dashboard.png");
   await page.screenshot({ path: shot, fullPage: true });
   check(existsSync(shot), "screenshot written");

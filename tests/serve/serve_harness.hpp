@@ -3,6 +3,7 @@
 // read back from its stdout), talks to it with cpp-httplib, and always kills it at the end.
 #include <fcntl.h>
 #include <httplib.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -76,8 +77,10 @@ inline int listening_port(const std::string& out) {
 // A running `tuner serve`; the destructor kills it (SIGKILL) if it still runs.
 class Server {
   public:
+    // file_size_limit ≥ 0: the server runs with RLIMIT_FSIZE at that many bytes (SIGXFSZ
+    // ignored), so that a write beyond it fails as on a full disk (raise it with prlimit).
     Server(const std::string& log_dir, const std::vector<std::string>& args,
-           const std::string& tag = "serve") {
+           const std::string& tag = "serve", long long file_size_limit = -1) {
         out_path_ = log_dir + "/" + tag + ".out";
         err_path_ = log_dir + "/" + tag + ".err";
         std::vector<std::string> argv_s = {bin("tuner"), "serve",       "--port",
@@ -98,6 +101,11 @@ class Server {
             ::dup2(in, 0);
             ::dup2(out, 1);
             ::dup2(err, 2);
+            if (file_size_limit >= 0) {
+                ::signal(SIGXFSZ, SIG_IGN);  // kept across exec: a write fails with EFBIG
+                const rlimit rl{static_cast<rlim_t>(file_size_limit), RLIM_INFINITY};
+                ::setrlimit(RLIMIT_FSIZE, &rl);
+            }
             ::execv(argv[0], argv.data());
             ::_exit(127);
         }

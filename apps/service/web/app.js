@@ -1,10 +1,13 @@
 // Dashboard of `tuner serve`: jobs, live convergence curves (uPlot, log y), a submit form and
-// cancel buttons. Talks to the JSON API only; live progress through the job's SSE stream, read
-// with fetch() so that the Authorization header can be sent.
+// cancel buttons. Talks to the JSON API only. Live progress of every job comes through ONE
+// event stream (/v1/events, read with fetch() so that the Authorization header can be sent):
+// a browser opens at most six connections to a server, and one stream per job froze the page at
+// six live jobs. The job list (summaries, one request at a time) is polled every second.
 "use strict";
 
 const state = {
-  cards: new Map(),   // id -> {el, chart, xs, ys, streaming, loaded, status}
+  cards: new Map(),    // id -> {el, chart, loaded, status}
+  series: new Map(),   // id -> {xs, ys, complete}: the curve, from the stream or the history
   algosLoaded: false,
 };
 const MAX_CARDS = 24;
@@ -73,16 +76,43 @@ function cardFor(job) {
   // Newest first.
   const after = [...jobs.children].find((c) => Number(c.dataset.jobId) < job.id);
   jobs.insertBefore(el, after || null);
-  card = { el, chart: makeChart($(".chart", el)), xs: [], ys: [], streaming: false, loaded: false, status: null };
+  card = { el, chart: makeChart($(".chart", el)), loaded: false, status: null };
   state.cards.set(job.id, card);
+  draw(job.id);
   return card;
 }
 
-function addPoint(card, evaluations, cost) {
-  card.xs.push(evaluations);
-  card.ys.push(Math.max(cost, 1e-300));
-  card.chart.setData([card.xs, card.ys]);
-  card.el.dataset.points = String(card.xs.length);
+// The progress line and the best gains: from the list, or from the stream's last row when that
+// is newer (the stream is live, the list a second behind).
+function renderProgress(card) {
+  const job = card.job;
+  if (!job) return;
+  const p = { ...job.progress };
+  const row = card.row;
+  if (row && row.evaluations > p.evaluations && (job.status === "queued" || job.status === "running")) {
+    p.iteration = row.iteration; p.evaluations = row.evaluations;
+    p.best_cost = row.best_cost; p.best_gains = row.best_gains;
+  }
+  $(".meta", card.el).textContent =
+    `iteration ${p.iteration} · evaluations ${p.evaluations}${p.max_evals ? "/" + p.max_evals : ""} · best cost ${fmtCost(p.best_cost)}` +
+    (job.error ? ` · ${job.error}` : "");
+  $(".gains", card.el).textContent = p.best_gains.length
+    ? p.best_gains.map((g, i) => `${p.gain_names[i] || "x" + (i + 1)}=${Number(g).toPrecision(6)}`).join("  ")
+    : "";
+}
+
+function seriesFor(id) {
+  let s = state.series.get(id);
+  if (!s) { s = { xs: [], ys: [], complete: false }; state.series.set(id, s); }
+  return s;
+}
+
+// Redraws a job's curve from its series (if the job has a card yet).
+function draw(id) {
+  const card = state.cards.get(id), s = state.series.get(id);
+  if (!card || !s) return;
+  card.chart.setData([s.xs, s.ys]);
+  card.el.dataset.points = String(s.xs.length);
 }
 
 function updateCard(job) {
@@ -94,18 +124,14 @@ function updateCard(job) {
   card.el.dataset.status = job.status;
   const r = job.request;
   $(".what", card.el).textContent = `${r.controller} · ${typeof r.scenario === "string" ? r.scenario : "inline " + (r.scenario.name || "")} · ${job.algorithm} · seed ${r.seed}`;
-  const p = job.progress;
-  $(".meta", card.el).textContent =
-    `iteration ${p.iteration} · evaluations ${p.evaluations}${p.max_evals ? "/" + p.max_evals : ""} · best cost ${fmtCost(p.best_cost)}` +
-    (job.error ? ` · ${job.error}` : "");
-  $(".gains", card.el).textContent = p.best_gains.length
-    ? p.best_gains.map((g, i) => `${p.gain_names[i] || "x" + (i + 1)}=${Number(g).toPrecision(6)}`).join("  ")
-    : "";
-  $(".cancel-btn", card.el).style.display = job.status === "queued" || job.status === "running" ? "" : "none";
-  if (!card.streaming && !card.loaded) {
-    if (job.status === "queued" || job.status === "running") stream(job.id, card);
-    else loadHistory(job.id, card);
-  }
+  card.job = job;
+  renderProgress(card);
+  const live = job.status === "queued" || job.status === "running";
+  $(".cancel-btn", card.el).style.display = live ? "" : "none";
+  // A live job's curve comes from the stream; an ended one's from its history, once (unless the
+  // stream saw it to its end).
+  const s = state.series.get(job.id);
+  if (!live && !card.loaded && !(s && s.complete)) loadHistory(job.id, card);
 }
 
 async function loadHistory(id, card) {
@@ -113,17 +139,36 @@ async function loadHistory(id, card) {
   try {
     const h = await api(`/v1/jobs/${id}/history?format=json`);
     const ie = h.columns.indexOf("evaluations"), ic = h.columns.indexOf("best_cost");
-    card.xs = []; card.ys = [];
-    for (const row of h.rows) addPoint(card, row[ie], row[ic]);
-  } catch (e) { /* shown on the next refresh */ }
+    const s = { xs: [], ys: [], complete: true };
+    for (const row of h.rows) { s.xs.push(row[ie]); s.ys.push(Math.max(row[ic], 1e-300)); }
+    state.series.set(id, s);
+    draw(id);
+  } catch (e) { card.loaded = false; /* tried again on the next refresh */ }
 }
 
-// Reads the job's event stream: one "progress" event per iteration, then "end".
-async function stream(id, card) {
-  card.streaming = true;
-  card.xs = []; card.ys = [];
+function onEvent(event, data) {
+  const d = JSON.parse(data);
+  if (event === "progress") {
+    const s = seriesFor(d.job);
+    if (d.index === 0) { s.xs = []; s.ys = []; s.complete = false; }  // a (re)connected stream
+    if (d.index !== s.xs.length) return;  // a row seen already
+    s.xs.push(d.evaluations);
+    s.ys.push(Math.max(d.best_cost, 1e-300));
+    draw(d.job);
+    const card = state.cards.get(d.job);
+    if (card) { card.row = d; renderProgress(card); }
+  } else if (event === "end") {
+    seriesFor(d.job).complete = true;
+    refresh();  // the card's final status and result
+  } else if (event === "status") {
+    refresh();
+  }
+}
+
+// The one event stream for all jobs; reopened a second after it ends or fails.
+async function streamAll() {
   try {
-    const res = await fetch(`/v1/jobs/${id}/events`, { headers: headers({ Accept: "text/event-stream" }) });
+    const res = await fetch("/v1/events", { headers: headers({ Accept: "text/event-stream" }) });
     if (!res.ok) throw new Error("HTTP " + res.status);
     const reader = res.body.getReader();
     const decoder = new TextDecoder();
@@ -141,19 +186,11 @@ async function stream(id, card) {
           if (line.startsWith("event: ")) event = line.slice(7);
           else if (line.startsWith("data: ")) data += line.slice(6);
         }
-        if (event === "progress") {
-          const row = JSON.parse(data);
-          addPoint(card, row.evaluations, row.best_cost);
-        }
+        if (data) onEvent(event, data);
       }
     }
-  } catch (e) {
-    card.streaming = false;
-    return;
-  }
-  card.streaming = false;
-  card.loaded = true;
-  refresh();
+  } catch (e) { /* the server is away: the health line says so */ }
+  setTimeout(streamAll, 1000);
 }
 
 // One refresh at a time: a slow answer (a loaded server) never piles up list requests.
@@ -170,7 +207,7 @@ async function refreshOnce() {
     el.textContent = `up · ${h.running} running · ${h.queued} queued · ${h.workers} worker(s)`;
     el.className = "health";
     if (!state.algosLoaded) await loadChoices();
-    const { jobs } = await api(`/v1/jobs?limit=${MAX_CARDS}`);
+    const { jobs } = await api(`/v1/jobs?limit=${MAX_CARDS}`);  // summaries: no scenario bodies
     $("#no-jobs").style.display = jobs.length ? "none" : "";
     for (const job of jobs) updateCard(job);
   } catch (e) {
@@ -216,3 +253,4 @@ $("#submit-form").addEventListener("submit", async (ev) => {
   await refresh();
   setTimeout(poll, 1000);
 })();
+streamAll();
