@@ -35,6 +35,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(NLopt REQUIRED)
+# pagmo2 (Debian's libpagmo-dev, which scripts/setup.sh installs): the pagmo:NAME optimisers.
+find_package(Pagmo REQUIRED)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -100,8 +100,20 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
         req.threads > 0 ? req.threads : static_cast<int>(tbb::info::default_concurrency()));
     s += fmt::format("problem     {} on {} ({})\n", controller_name(req.controller),
                      req.scenario.name, req.scenario_path);
+    const TuningBox box = tuning_box(req);
+    const auto& names = controller_info(req.controller).gain_names;
+    s += "box        ";
+    for (std::size_t i = 0; i < names.size() && i < box.lower.size(); ++i)
+        s += fmt::format(" {} [{:g}, {:g}]", names[i], box.lower[i], box.upper[i]);
+    s += "\n";
     if (r.best_x.empty()) return s + "no evaluation was made\n";
     s += fmt::format("best gains  {}\n", format_gains(req.controller, r.best_x));
+    if (const auto at = gains_at_bound(names, r.best_x, box); !at.empty()) {
+        s += fmt::format("at bound    {}: the box stopped the search there", fmt::join(at, " "));
+        if (const auto wider = widened_bounds(names, r.best_x, box); !wider.empty())
+            s += fmt::format("; widen it, e.g. --bounds {}", wider);
+        s += "\n";
+    }
     s += fmt::format("            --gains {:.17g}", r.best_x[0]);
     for (std::size_t i = 1; i < r.best_x.size(); ++i) s += fmt::format(",{:.17g}", r.best_x[i]);
     s += "\n";

@@ -87,8 +87,22 @@ std::size_t Session::evaluate(std::span<const double> x, std::span<double> f) {
     if (should_stop()) return 0;
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(f.size(), remaining()));
     if (n == 0) return 0;
+    // No point leaves the box, whatever the algorithm proposed: every coordinate is clamped onto
+    // [lower, upper] here, the one place every backend's evaluations pass through, so the cost
+    // reported is the cost of a point inside the box and the best point is that clamped point.
+    // (A NaN coordinate stays NaN: the objective penalises it.)
+    clamped_.assign(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(n * dim));
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < dim; ++j) {
+            double& v = clamped_[i * dim + j];
+            if (v < problem_.lower[j])
+                v = problem_.lower[j];
+            else if (v > problem_.upper[j])
+                v = problem_.upper[j];
+        }
+    x = std::span<const double>(clamped_);
     try {
-        problem_.objective(x.first(n * dim), f.first(n));
+        problem_.objective(x, f.first(n));
     } catch (const EvaluationCancelled&) {
         stop_ = StopReason::interrupted;  // the batch is abandoned: nothing of it is counted
         return 0;

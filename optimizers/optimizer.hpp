@@ -120,6 +120,7 @@ class Session {
 
     // Evaluates the first rows of x (row-major), as many as the budget allows, writes their
     // values to f and returns how many were evaluated; 0 means stop. Appends one history row.
+    // Every point is clamped onto the box before it is evaluated (no evaluation leaves it).
     std::size_t evaluate(std::span<const double> x, std::span<double> f);
     double evaluate_one(std::span<const double> x);  // NaN if not evaluated (stopped)
 
@@ -151,6 +152,7 @@ class Session {
     std::vector<double> best_x_;
     double best_cost_ = 0;
     std::vector<HistoryRow> history_;
+    std::vector<double> clamped_;  // the batch being evaluated, clamped onto the box
 };
 
 // Thrown for an unknown algorithm name or a bad setting; apps map it to exit code 2.

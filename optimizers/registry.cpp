@@ -1,8 +1,10 @@
 #include <fmt/format.h>
 
+#include "optimizers/auto_optimizer.hpp"
 #include "optimizers/multistage.hpp"
 #include "optimizers/nlopt_optimizer.hpp"
 #include "optimizers/optimizer.hpp"
+#include "optimizers/pagmo_optimizer.hpp"
 #include "optimizers/pso.hpp"
 
 namespace opt {
@@ -31,6 +33,14 @@ std::unique_ptr<Optimizer> make_single(const std::string& name, const AlgorithmS
         o.algorithm = spec;
         return std::make_unique<NloptOptimizer>(o);
     }
+    if (name == "auto") return std::make_unique<AutoOptimizer>();
+    if (name.rfind("pagmo:", 0) == 0) {
+        PagmoOptions o;
+        o.algorithm = name.substr(6);
+        o.population = settings.swarm;
+        if (o.population && *o.population == 0) throw AlgorithmError("--swarm must be at least 1");
+        return std::make_unique<PagmoOptimizer>(o);
+    }
     throw AlgorithmError(
         fmt::format("unknown algorithm '{}' (tuner --list-algos lists them)", name));
 }
@@ -49,6 +59,9 @@ std::unique_ptr<Optimizer> make_optimizer(const std::string& name,
 
 std::vector<AlgorithmInfo> list_algorithms() {
     std::vector<AlgorithmInfo> out = {
+        {"auto",
+         "the project's own: screening, restarted CMA-ES (growing population) in linear and log "
+         "views of the box, then a polish (README: the auto method)"},
         {"pso", "same as pso:paper"},
         {"pso:paper",
          "PSO as the paper's Table 1: 30 particles, 100 iterations, C1 = C2 = 2, w = 1.4 (velocity "
@@ -61,6 +74,7 @@ std::vector<AlgorithmInfo> list_algorithms() {
             a.summary += " (local method LN_BOBYQA; choose one with +LN_NAME)";
         out.push_back(a);
     }
+    for (auto& a : pagmo_algorithms()) out.push_back(a);
     out.push_back({"A>B",
                    "two stages: A spends 80% of the evaluations, B polishes A's best point (e.g. "
                    "pso:clerc>nlopt:LN_BOBYQA)"});

@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config
   libeigen3-dev libtbb-dev libspdlog-dev libfmt-dev
-  libnlopt-dev libnlopt-cxx-dev libcli11-dev nlohmann-json3-dev
+  libnlopt-dev libnlopt-cxx-dev libpagmo-dev libcli11-dev nlohmann-json3-dev
   libbenchmark-dev libgtest-dev googletest
   python3 gnuplot-nox
   # the tuning service (`tuner serve`): HTTP, the SQLite job store, and its dashboard's browser test

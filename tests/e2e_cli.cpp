@@ -653,6 +653,10 @@ TEST(CliTuner, ListAlgos) {
     }
     EXPECT_TRUE(names.count("pso:paper")) << r.out;
     EXPECT_TRUE(names.count("nlopt:GN_DIRECT_L")) << r.out;
+    for (const char* a : {"auto", "pagmo:cmaes", "pagmo:xnes", "pagmo:sade", "pagmo:de",
+                          "pagmo:de1220", "pagmo:pso", "pagmo:pso_gen", "pagmo:gwo",
+                          "pagmo:bee_colony", "pagmo:sga", "pagmo:sa", "pagmo:compass_search"})
+        EXPECT_TRUE(names.count(a)) << a << " missing in " << r.out;
     EXPECT_FALSE(names.count("nlopt:LD_MMA")) << r.out;  // gradient-based methods are not offered
 }
 
@@ -919,4 +923,78 @@ TEST(CliOverflow, CostThatOverflowsIsNullAndNamedNotADivergence) {
     const auto t = nlohmann::json::parse(tune.out);
     EXPECT_TRUE(t["best_cost"].is_null()) << tune.out;  // not the 1e9 penalty the optimiser saw
     EXPECT_EQ(t["diverged"], false);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The tuning box and the gains that end on it (issue 20, item 4)
+
+namespace {
+// Which gains sit on a bound, computed here from the box and the gains (1e-6 of the width).
+std::vector<std::string> expected_at_bound(const Json& j) {
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < j["gain_names"].size(); ++i) {
+        const std::string name = j["gain_names"][i];
+        const double lo = j["box"][name][0], hi = j["box"][name][1];
+        const double x = j["best_gains"][i], tol = 1e-6 * (hi - lo);
+        if (x <= lo + tol)
+            out.push_back(name + ":lower");
+        else if (x >= hi - tol)
+            out.push_back(name + ":upper");
+    }
+    return out;
+}
+}  // namespace
+
+TEST(CliTuner, JsonNamesTheBoxAndTheGainsOnItsBounds) {
+    // BOBYQA on paper-nominal ends in the corner c = 20, k1 = k2 = 50 (ITAE rewards larger
+    // gains there: README "What holds"); before the session clamped, it evaluated
+    // k1 = 50.000000000000007, outside the box.
+    const Tmp t;
+    const std::string history = t.path("B.csv");
+    const auto r = e2e::run("tuner", {"--algo", "nlopt:LN_BOBYQA", "--controller", "stsmc",
+                                      "--max-evals", "400", "--json", "--history", history});
+    ASSERT_EQ(r.exit_code, 0) << describe(r);
+    const Json j = parse_json(r.out);
+    EXPECT_EQ(j["box"], Json::parse(R"({"c":[0.1,20.0],"k1":[0.1,50.0],"k2":[0.1,50.0]})"));
+    ASSERT_TRUE(j["at_bound"].is_array());
+    EXPECT_EQ(j["at_bound"].get<std::vector<std::string>>(), expected_at_bound(j));
+    EXPECT_EQ(j["at_bound"], Json::parse(R"(["c:upper","k1:upper","k2:upper"])")) << r.out;
+    // Every best-so-far point of the history lies in the box.
+    const Csv csv = read_csv(e2e::read_file(history));
+    const std::vector<double> lo = {0.1, 0.1, 0.1}, hi = {20, 50, 50};
+    for (const auto& row : csv.rows)
+        for (std::size_t i = 0; i < 3; ++i) {
+            EXPECT_GE(row[4 + i], lo[i]);
+            EXPECT_LE(row[4 + i], hi[i]);
+        }
+}
+
+TEST(CliTuner, TextShowsTheBoxAndSuggestsWideningABoundTheGainsHit) {
+    const auto r = e2e::run("tuner", {"--algo", "nlopt:LN_BOBYQA", "--controller", "stsmc",
+                                      "--max-evals", "400", "--bounds", "c=1:10"});
+    ASSERT_EQ(r.exit_code, 0) << describe(r);
+    EXPECT_NE(r.out.find("box         c [1, 10] k1 [0.1, 50] k2 [0.1, 50]"), std::string::npos)
+        << r.out;
+    EXPECT_NE(r.out.find("at bound    c:upper k1:upper k2:upper"), std::string::npos) << r.out;
+    // Upper bounds move out by the box's width.
+    EXPECT_NE(r.out.find("--bounds c=1:19,k1=0.1:99.9,k2=0.1:99.9"), std::string::npos) << r.out;
+}
+
+TEST(CliTuner, InteriorOptimumHasNoGainAtABound) {
+    // smc on hardware-robust with a box around its interior optimum region: nothing on a bound
+    // is reported when the best gains are away from the faces, whatever they are.
+    const auto r =
+        e2e::run("tuner", {"--algo", "pagmo:cmaes", "--controller", "smc", "--scenario",
+                           std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json",
+                           "--max-evals", "300", "--json"});
+    ASSERT_EQ(r.exit_code, 0) << describe(r);
+    const Json j = parse_json(r.out);
+    EXPECT_EQ(j["algo"], "pagmo:cmaes");
+    EXPECT_EQ(j["at_bound"].get<std::vector<std::string>>(), expected_at_bound(j)) << r.out;
+    const auto text =
+        e2e::run("tuner", {"--algo", "pagmo:cmaes", "--controller", "smc", "--scenario",
+                           std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json",
+                           "--max-evals", "300"});
+    ASSERT_EQ(text.exit_code, 0) << describe(text);
+    EXPECT_EQ(text.out.find("at bound") != std::string::npos, !j["at_bound"].empty()) << text.out;
 }

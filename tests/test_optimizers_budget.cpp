@@ -428,6 +428,46 @@ TEST(OptBudget, CancelBeforeTheStartEvaluatesNothing) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The box
+
+TEST(OptBudget, TheSessionClampsEveryPointOntoTheBox) {
+    Recorder rec;
+    const auto p = rec.problem({-1, 0, 2}, {1, 5, 3});
+    opt::RunOptions o;
+    opt::Session s(p, o, 10);
+    const std::vector<double> x = {-7, 2, 2.5, 0.5, 9, -HUGE_VAL};
+    std::vector<double> f(2);
+    ASSERT_EQ(s.evaluate(x, f), 2u);
+    ASSERT_EQ(rec.points.size(), 2u);
+    EXPECT_EQ(rec.points[0], (std::vector<double>{-1, 2, 2.5}));
+    EXPECT_EQ(rec.points[1], (std::vector<double>{0.5, 5, 2}));
+    // The values and the best point are those of the clamped points.
+    EXPECT_EQ(f[0], shifted_sphere(rec.points[0]));
+    EXPECT_EQ(s.best_x(), f[0] < f[1] ? rec.points[0] : rec.points[1]);
+}
+
+TEST(OptBudget, NoEvaluatedPointLeavesTheBoxForAnyAlgorithm) {
+    // The sphere's centre (-1.1, -0.4, 0.3) lies outside the box: every method presses on
+    // its faces, and what the objective is given stays inside.
+    for (const auto& algo : all_algorithms()) {
+        SCOPED_TRACE(algo);
+        Recorder rec;
+        const auto p = rec.problem({0.5, -3, 2}, {2, -0.8, 4});
+        const opt::Result r = run(algo, p, 500);
+        ASSERT_GT(rec.count(), 0u);
+        for (const auto& x : rec.points)
+            for (std::size_t j = 0; j < 3; ++j) {
+                ASSERT_GE(x[j], p.lower[j]) << "coordinate " << j;
+                ASSERT_LE(x[j], p.upper[j]) << "coordinate " << j;
+            }
+        for (std::size_t j = 0; j < 3; ++j) {
+            EXPECT_GE(r.best_x[j], p.lower[j]);
+            EXPECT_LE(r.best_x[j], p.upper[j]);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Problem and budget validation
 
 TEST(OptBudget, InvalidProblemsAndBudgetsAreRejected) {

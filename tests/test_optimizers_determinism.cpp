@@ -106,6 +106,20 @@ const std::vector<std::string> kAlgorithms = {
     "nlopt:LN_PRAXIS",
     "pso:clerc>nlopt:LN_BOBYQA",
     "nlopt:GN_ISRES>nlopt:LN_PRAXIS",
+    "auto",
+    "pagmo:cmaes",
+    "pagmo:xnes",
+    "pagmo:sade",
+    "pagmo:de",
+    "pagmo:de1220",
+    "pagmo:pso",
+    "pagmo:pso_gen",
+    "pagmo:gwo",
+    "pagmo:bee_colony",
+    "pagmo:sga",
+    "pagmo:sa",
+    "pagmo:compass_search",
+    "pagmo:cmaes>nlopt:LN_BOBYQA",
 };
 
 TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreads) {

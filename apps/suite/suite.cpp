@@ -38,6 +38,45 @@ std::uint64_t read_count(const ObjectReader& r, const Json& v, const std::string
 
 }  // namespace
 
+std::optional<double> lookup_best_known(const std::string& scenario_name, ControllerKind controller,
+                                        const std::vector<double>& lower,
+                                        const std::vector<double>& upper, const char* path) {
+    const std::string file = resolve_data_path(path);
+    std::error_code ec;
+    if (!std::filesystem::exists(file, ec)) return std::nullopt;
+    const Json root = parse_strict_json(read_text_file(file, "best-known file"), file);
+    ObjectReader r(root, "", file);
+    r.allow_only({"description", "problems"});
+    if (!r.has("problems") || !r.at("problems").is_array())
+        r.fail("problems", "must be an array of {scenario, controller, lower, upper, cost, gains}");
+    const Json& list = r.at("problems");
+    std::optional<double> found;
+    for (std::size_t i = 0; i < list.size(); ++i) {
+        ObjectReader e(list[i], fmt::format("problems[{}]", i), file);
+        e.allow_only({"scenario", "controller", "lower", "upper", "cost", "gains", "found_by"});
+        const std::string scenario = e.required_string("scenario");
+        const ControllerKind c =
+            parse_controller(e.required_string("controller"), file, e.field("controller"));
+        auto numbers = [&](const char* key) {
+            std::vector<double> v;
+            if (!e.has(key) || !e.at(key).is_array()) e.fail(key, "must be an array of numbers");
+            for (const auto& x : e.at(key)) {
+                if (!x.is_number()) e.fail(key, "must be an array of numbers");
+                v.push_back(x.get<double>());
+            }
+            return v;
+        };
+        const auto lo = numbers("lower"), hi = numbers("upper");
+        numbers("gains");
+        if (!e.has("cost") || !e.at("cost").is_number() ||
+            !std::isfinite(e.at("cost").get<double>()))
+            e.fail("cost", "must be a finite number");
+        if (scenario == scenario_name && c == controller && lo == lower && hi == upper)
+            found = e.at("cost").get<double>();
+    }
+    return found;
+}
+
 Suite load_suite(const std::string& path) {
     const Json root = parse_strict_json(read_text_file(path, "suite file"), path);
     ObjectReader r(root, "", path);
@@ -71,6 +110,7 @@ Suite load_suite(const std::string& path) {
                           p.controller, p.lower, p.upper);
         for (const auto& q : s.problems)
             if (q.id == p.id) pr.fail(field, "duplicate problem " + p.id);
+        p.best_known = lookup_best_known(p.scenario.name, p.controller, p.lower, p.upper);
         s.problems.push_back(std::move(p));
     }
 
@@ -244,10 +284,13 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
         if (!rec.result.history.empty())
             out.best_found[rec.problem] =
                 std::min(out.best_found[rec.problem], rec.result.best_cost);
+    // Fixed targets: from the best known cost where data/best_known.json has one (so that they do
+    // not move when an algorithm is added), else from the best any run found.
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
+        const double base = suite.problems[p].best_known.value_or(out.best_found[p]);
+        out.target_base.push_back(base);
         std::vector<double> t;
-        for (double off : suite.target_offsets)
-            t.push_back(out.best_found[p] + off * std::abs(out.best_found[p]));
+        for (double off : suite.target_offsets) t.push_back(base + off * std::abs(base));
         out.targets.push_back(t);
     }
     for (auto& rec : out.runs) {
@@ -324,7 +367,8 @@ Summary summarise(const SuiteRun& run) {
             "\n**The suite's time limit stopped {} run(s); their rows are marked.**\n", unfinished);
     if (run.interrupted) md += "\n**Interrupted: unfinished runs are marked.**\n";
     md += fmt::format(
-        "\nTargets: best cost any run found on the problem, plus {}. ERT = evaluations spent over "
+        "\nTargets: the problem's best known cost (data/best_known.json) where there is one, else "
+        "the best cost any run found, plus {}. ERT = evaluations spent over "
         "all runs "
         "(up to the target for successes) / successes. U and p: two-sided Mann–Whitney test of "
         "final costs "
@@ -345,6 +389,8 @@ Summary summarise(const SuiteRun& run) {
         nlohmann::ordered_json pj;
         pj["problem"] = prob.id;
         pj["best_found"] = number_or_null(run.best_found[p]);
+        pj["best_known"] = prob.best_known ? nlohmann::ordered_json(*prob.best_known)
+                                           : nlohmann::ordered_json(nullptr);
         pj["targets"] = run.targets[p];
         std::vector<double> medians(s.algorithms.size(), HUGE_VAL);
         std::vector<double> raw_p(s.algorithms.size(), 1.0);
@@ -377,8 +423,15 @@ Summary summarise(const SuiteRun& run) {
         const auto ranks = opt::stats::average_ranks(medians);
         ranks_by_problem.push_back(ranks);
 
-        md += fmt::format("\n## {}\n\nBest cost found {}; scenario `{}`.\n\n", prob.id,
-                          fmt_cost(run.best_found[p]), prob.scenario_path);
+        md += fmt::format("\n## {}\n\nBest cost found {}; ", prob.id, fmt_cost(run.best_found[p]));
+        if (prob.best_known) {
+            md += fmt::format("best known {:.6g} (the targets' base)", *prob.best_known);
+            if (run.best_found[p] < *prob.best_known)
+                md += "; **a run beat the best known cost: update data/best_known.json**";
+        } else {
+            md += "no best known cost (the targets' base is the best found)";
+        }
+        md += fmt::format("; scenario `{}`.\n\n", prob.scenario_path);
         md += "| algorithm | runs | median | p10 | p90 | best | worst |";
         for (double o : s.target_offsets) md += fmt::format(" succ {0} | ERT {0} |", pct(o));
         md += " µs/eval | U | p (Holm) | rank |\n|---|---|---|---|---|---|---|";

@@ -18,7 +18,17 @@ struct SuiteProblem {
     std::string scenario_path;
     Scenario scenario;
     std::vector<double> lower, upper;
+    // The best cost known for this scenario, controller and box (data/best_known.json): the
+    // fixed base of the targets. Unset: the targets are relative to the best any run found.
+    std::optional<double> best_known;
 };
+
+// The entry of data/best_known.json for a scenario (by its name), controller and box, if any.
+// A malformed file is bad input (UsageError-style message naming the file and field).
+std::optional<double> lookup_best_known(const std::string& scenario_name, ControllerKind controller,
+                                        const std::vector<double>& lower,
+                                        const std::vector<double>& upper,
+                                        const char* path = "data/best_known.json");
 
 // The most seeds a suite may ask for (as "seeds": N or compare --seeds N): beyond any statistics
 // a comparison needs, and small enough that the seed list itself is never a memory problem.
@@ -31,9 +41,10 @@ struct Suite {
     std::string reference;  // the algorithm the rank tests compare against
     std::vector<std::uint64_t> seeds;
     std::uint64_t max_evals = 3000;
-    std::optional<double> run_time_limit;                     // s, per run
-    std::optional<double> time_limit;                         // s, the whole suite
-    std::vector<double> target_offsets = {0.01, 0.05, 0.10};  // relative to the best cost found
+    std::optional<double> run_time_limit;  // s, per run
+    std::optional<double> time_limit;      // s, the whole suite
+    // Relative to the problem's best known cost (data/best_known.json), else to the best found.
+    std::vector<double> target_offsets = {0.01, 0.05, 0.10};
 };
 
 // Strict, like scenarios: unknown keys are errors naming the field. Scenario names without a
@@ -55,6 +66,7 @@ struct SuiteRun {
     Suite suite;
     std::vector<RunRecord> runs;               // problem-major, then algorithm, then seed
     std::vector<double> best_found;            // per problem, over all runs
+    std::vector<double> target_base;           // per problem: best known, else best found
     std::vector<std::vector<double>> targets;  // per problem, per offset
     double wall_time_s = 0;
     bool hit_time_limit = false;

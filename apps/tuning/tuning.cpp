@@ -208,6 +208,48 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
     return out;
 }
 
+TuningBox tuning_box(const TuneRequest& request) {
+    const auto& info = controller_info(request.controller);
+    return {request.lower.empty() ? info.lower : request.lower,
+            request.upper.empty() ? info.upper : request.upper};
+}
+
+namespace {
+enum class Side { none, lower, upper };
+Side bound_side(double x, double lo, double hi) {
+    const double tol = 1e-6 * (hi - lo);
+    if (x <= lo + tol) return Side::lower;
+    if (x >= hi - tol) return Side::upper;
+    return Side::none;
+}
+}  // namespace
+
+std::vector<std::string> gains_at_bound(const std::vector<std::string>& names,
+                                        const std::vector<double>& x, const TuningBox& box) {
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < x.size() && i < box.lower.size(); ++i) {
+        const Side side = bound_side(x[i], box.lower[i], box.upper[i]);
+        if (side == Side::none) continue;
+        out.push_back(fmt::format("{}:{}", i < names.size() ? names[i] : fmt::format("x{}", i + 1),
+                                  side == Side::lower ? "lower" : "upper"));
+    }
+    return out;
+}
+
+std::string widened_bounds(const std::vector<std::string>& names, const std::vector<double>& x,
+                           const TuningBox& box) {
+    std::vector<std::string> items;
+    for (std::size_t i = 0; i < x.size() && i < box.lower.size() && i < names.size(); ++i) {
+        const double lo = box.lower[i], hi = box.upper[i];
+        const Side side = bound_side(x[i], lo, hi);
+        if (side == Side::upper)
+            items.push_back(fmt::format("{}={:g}:{:g}", names[i], lo, hi + (hi - lo)));
+        else if (side == Side::lower && lo > 0)
+            items.push_back(fmt::format("{}={:g}:{:g}", names[i], lo / 10, hi));
+    }
+    return fmt::format("{}", fmt::join(items, ","));
+}
+
 nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOutcome& outcome,
                                         const std::optional<std::string>& history_path) {
     const auto& r = outcome.result;
@@ -233,6 +275,12 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
         history_path ? nlohmann::ordered_json(*history_path) : nlohmann::ordered_json(nullptr);
     j["diverged"] = diverged;
     j["gain_names"] = r.names;
+    const TuningBox box = tuning_box(request);
+    auto box_json = nlohmann::ordered_json::object();
+    for (std::size_t i = 0; i < r.names.size() && i < box.lower.size(); ++i)
+        box_json[r.names[i]] = {box.lower[i], box.upper[i]};
+    j["box"] = box_json;
+    j["at_bound"] = gains_at_bound(r.names, r.best_x, box);
     j["metrics"] = outcome.best.metrics ? metrics_json(*outcome.best.metrics)
                                         : nlohmann::ordered_json(nullptr);
     if (outcome.sensitivity) {

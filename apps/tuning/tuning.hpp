@@ -92,6 +92,25 @@ std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, Controller
                                             const std::vector<double>& gains,
                                             const std::atomic<bool>* cancel = nullptr);
 
+// The box a request tunes in: its own, or the controller's default when it names none.
+struct TuningBox {
+    std::vector<double> lower, upper;
+};
+TuningBox tuning_box(const TuneRequest& request);
+
+// The gains of `x` that sit on a bound of the box, as "NAME:lower" or "NAME:upper", in gain
+// order. "On" means within 1e-6 of the box's width: an optimiser that ends there was stopped
+// by the box, and the optimum may lie outside it.
+std::vector<std::string> gains_at_bound(const std::vector<std::string>& names,
+                                        const std::vector<double>& x, const TuningBox& box);
+
+// A wider box for the gains at a bound, as a --bounds value ("c=0.1:39.9,k1=0.01:50"): an upper
+// bound moves out by the box's width, a positive lower bound to a tenth of itself. Gains at a
+// lower bound of 0 or below are left out (the sign of a gain is part of the law). Empty when
+// nothing can be widened.
+std::string widened_bounds(const std::vector<std::string>& names, const std::vector<double>& x,
+                           const TuningBox& box);
+
 // The object `tuner --json` prints (docs/cli.md §3), plus the best gains' metrics and sensitivity.
 nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOutcome& outcome,
                                         const std::optional<std::string>& history_path);

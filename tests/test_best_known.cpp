@@ -1,0 +1,72 @@
+// data/best_known.json, the fixed bases of compare's targets: every entry names a real problem,
+// its gains lie in its box, and re-simulating them gives the recorded cost (so an entry cannot
+// claim a cost that no point has, and a change of the model that moves it is noticed). The
+// suite's lookup finds an entry by scenario, controller and exact box, and nothing else.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "apps/suite/suite.hpp"
+#include "core/scenario.hpp"
+#include "core/simulator.hpp"
+
+namespace {
+
+using Json = nlohmann::json;
+const std::string kRoot = TUNER_SOURCE_DIR;
+
+std::string scenario_file(const std::string& name) {
+    for (const char* dir : {"/data/scenarios/", "/benchmarks/suites/scenarios/"}) {
+        const std::string p = kRoot + dir + name + ".json";
+        if (std::filesystem::exists(p)) return p;
+    }
+    return "";
+}
+
+pendulum::ControllerKind controller(const std::string& name) {
+    for (auto k : {pendulum::ControllerKind::smc, pendulum::ControllerKind::stsmc,
+                   pendulum::ControllerKind::astsmc})
+        if (pendulum::controller_name(k) == name) return k;
+    throw std::invalid_argument(name);
+}
+
+TEST(BestKnown, EveryEntryIsAPointOfItsProblemWithTheRecordedCost) {
+    std::ifstream in(kRoot + "/data/best_known.json");
+    const Json j = Json::parse(in);
+    ASSERT_FALSE(j["problems"].empty());
+    for (const auto& e : j["problems"]) {
+        const std::string id =
+            e["scenario"].get<std::string>() + "/" + e["controller"].get<std::string>();
+        SCOPED_TRACE(id);
+        const std::string file = scenario_file(e["scenario"]);
+        ASSERT_FALSE(file.empty()) << "no scenario file";
+        const auto kind = controller(e["controller"]);
+        const auto gains = e["gains"].get<std::vector<double>>();
+        const auto lo = e["lower"].get<std::vector<double>>(),
+                   hi = e["upper"].get<std::vector<double>>();
+        ASSERT_EQ(gains.size(), pendulum::controller_info(kind).dimension());
+        ASSERT_EQ(lo.size(), gains.size());
+        for (std::size_t i = 0; i < gains.size(); ++i) {
+            EXPECT_GE(gains[i], lo[i]);
+            EXPECT_LE(gains[i], hi[i]);
+        }
+        const auto scenario = pendulum::load_scenario(file);
+        const auto cost = pendulum::evaluate_scenario(scenario, kind, gains).cost;
+        ASSERT_TRUE(cost.has_value());
+        EXPECT_NEAR(*cost, e["cost"].get<double>(), 1e-12 * std::abs(*cost));
+        // The suite finds it by scenario name, controller and box ...
+        EXPECT_EQ(pendulum::app::lookup_best_known(scenario.name, kind, lo, hi),
+                  std::optional<double>(e["cost"].get<double>()));
+        // ... and not for another box.
+        auto wider = hi;
+        wider[0] *= 2;
+        EXPECT_EQ(pendulum::app::lookup_best_known(scenario.name, kind, lo, wider), std::nullopt);
+    }
+    EXPECT_EQ(pendulum::app::lookup_best_known("no-such-scenario", pendulum::ControllerKind::stsmc,
+                                               {0.1, 0.1, 0.1}, {20, 50, 50}),
+              std::nullopt);
+}
+
+}  // namespace
