@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "apps/suite/suite.hpp"
 #include "core/scenario.hpp"
@@ -43,23 +44,26 @@ TEST(BestKnown, EveryEntryIsAPointOfItsProblemWithTheRecordedCost) {
         const std::string file = scenario_file(e["scenario"]);
         ASSERT_FALSE(file.empty()) << "no scenario file";
         const auto kind = controller(e["controller"]);
-        const auto gains = e["gains"].get<std::vector<double>>();
         const auto lo = e["lower"].get<std::vector<double>>(),
                    hi = e["upper"].get<std::vector<double>>();
+        const auto scenario = pendulum::load_scenario(file);
+        // The suite finds it by scenario name, controller and box.
+        EXPECT_EQ(pendulum::app::lookup_best_known(scenario.name, kind, lo, hi),
+                  std::optional<double>(e["cost"].get<double>()));
+        // An entry without gains (a cost published elsewhere) must say where it comes from.
+        ASSERT_TRUE(e.contains("found_by"));
+        if (e["gains"].is_null()) continue;
+        const auto gains = e["gains"].get<std::vector<double>>();
         ASSERT_EQ(gains.size(), pendulum::controller_info(kind).dimension());
         ASSERT_EQ(lo.size(), gains.size());
         for (std::size_t i = 0; i < gains.size(); ++i) {
             EXPECT_GE(gains[i], lo[i]);
             EXPECT_LE(gains[i], hi[i]);
         }
-        const auto scenario = pendulum::load_scenario(file);
         const auto cost = pendulum::evaluate_scenario(scenario, kind, gains).cost;
         ASSERT_TRUE(cost.has_value());
         EXPECT_NEAR(*cost, e["cost"].get<double>(), 1e-12 * std::abs(*cost));
-        // The suite finds it by scenario name, controller and box ...
-        EXPECT_EQ(pendulum::app::lookup_best_known(scenario.name, kind, lo, hi),
-                  std::optional<double>(e["cost"].get<double>()));
-        // ... and not for another box.
+        // Not for another box.
         auto wider = hi;
         wider[0] *= 2;
         EXPECT_EQ(pendulum::app::lookup_best_known(scenario.name, kind, lo, wider), std::nullopt);
@@ -67,6 +71,21 @@ TEST(BestKnown, EveryEntryIsAPointOfItsProblemWithTheRecordedCost) {
     EXPECT_EQ(pendulum::app::lookup_best_known("no-such-scenario", pendulum::ControllerKind::stsmc,
                                                {0.1, 0.1, 0.1}, {20, 50, 50}),
               std::nullopt);
+}
+
+TEST(BestKnown, EveryShippedSuiteLoadsAndTheHardwareSuitesUseTheFixedTargets) {
+    // Suites name their scenario files relative to the repository root, as README runs them.
+    const auto cwd = std::filesystem::current_path();
+    std::filesystem::current_path(kRoot);
+    for (const auto& f : std::filesystem::directory_iterator("benchmarks/suites")) {
+        if (f.path().extension() != ".json") continue;
+        SCOPED_TRACE(f.path().string());
+        EXPECT_NO_THROW(pendulum::app::load_suite(f.path().string()));
+    }
+    const auto hw = pendulum::app::load_suite("benchmarks/suites/hardware.json");
+    std::filesystem::current_path(cwd);
+    ASSERT_EQ(hw.problems.size(), 2u);
+    for (const auto& p : hw.problems) EXPECT_TRUE(p.best_known.has_value()) << p.id;
 }
 
 }  // namespace

@@ -67,7 +67,7 @@ std::optional<double> lookup_best_known(const std::string& scenario_name, Contro
             return v;
         };
         const auto lo = numbers("lower"), hi = numbers("upper");
-        numbers("gains");
+        if (e.has("gains") && !e.at("gains").is_null()) numbers("gains");  // null: not published
         if (!e.has("cost") || !e.at("cost").is_number() ||
             !std::isfinite(e.at("cost").get<double>()))
             e.fail("cost", "must be a finite number");
