@@ -16,6 +16,8 @@ install(TARGETS simulate tuner compare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDI
 
 install(DIRECTORY data/scenarios data/paper data/baselines benchmarks/suites
         DESTINATION ${TUNER_INSTALL_DATADIR})
+# compare's fixed targets, found beside the scenarios' folder (apps/suite/suite.cpp).
+install(FILES data/best_known.json DESTINATION ${TUNER_INSTALL_DATADIR})
 install(FILES apps/service/web/index.html apps/service/web/app.js apps/service/web/app.css
         DESTINATION ${TUNER_INSTALL_DATADIR}/web)
 # uPlot comes from npm (scripts/setup.sh runs `npm ci`); without it the dashboard shows no curve,

@@ -41,7 +41,13 @@ std::uint64_t read_count(const ObjectReader& r, const Json& v, const std::string
 std::optional<double> lookup_best_known(const std::string& scenario_name, ControllerKind controller,
                                         const std::vector<double>& lower,
                                         const std::vector<double>& upper, const char* path) {
-    const std::string file = resolve_data_path(path);
+    // The shipped file sits beside the scenarios' folder: data/ in the source tree,
+    // share/pendulum-tuner/ in an install.
+    const std::string file =
+        *path ? std::string(path)
+              : (std::filesystem::path(shipped_dir(Shipped::scenarios)).parent_path() /
+                 "best_known.json")
+                    .string();
     std::error_code ec;
     if (!std::filesystem::exists(file, ec)) return std::nullopt;
     const Json root = parse_strict_json(read_text_file(file, "best-known file"), file);

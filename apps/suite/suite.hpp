@@ -23,12 +23,12 @@ struct SuiteProblem {
     std::optional<double> best_known;
 };
 
-// The entry of data/best_known.json for a scenario (by its name), controller and box, if any.
+// The entry of data/best_known.json (path empty: the shipped file) for a scenario (by its name),
+// controller and box, if any.
 // A malformed file is bad input (UsageError-style message naming the file and field).
 std::optional<double> lookup_best_known(const std::string& scenario_name, ControllerKind controller,
                                         const std::vector<double>& lower,
-                                        const std::vector<double>& upper,
-                                        const char* path = "data/best_known.json");
+                                        const std::vector<double>& upper, const char* path = "");
 
 // The most seeds a suite may ask for (as "seeds": N or compare --seeds N): beyond any statistics
 // a comparison needs, and small enough that the seed list itself is never a memory problem.
