@@ -2,6 +2,7 @@
 // timing what the objective is actually given: max_evals is a hard cap, time_limit stops starting
 // new evaluations, target stops at the first evaluation at or below it, the cancel flag interrupts,
 // and the history has one row per iteration (PSO) or per evaluation (NLopt).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -49,8 +50,7 @@ struct Recorder {
         opt::Problem p;
         p.lower = std::move(lower);
         p.upper = std::move(upper);
-        for (std::size_t i = 0; i < dim; ++i)
-            p.names.push_back(std::to_string(i + 1).insert(0, "g"));
+        for (std::size_t i = 0; i < dim; ++i) p.names.push_back(fmt::format("g{}", i + 1));
         p.objective = [this](std::span<const double> x, std::span<double> f) {
             EXPECT_EQ(x.size(), f.size() * dim);
             for (std::size_t i = 0; i < f.size(); ++i) {
