@@ -183,8 +183,10 @@ run_tsan() {
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=4:suppressions=$root/tests/tsan.supp"
   # The tests that run work on several threads: the TBB cost engine, tuning and the optimisers'
   # thread-count determinism (unit), and the programs with --threads, the compare suite runner
-  # (a TBB arena of runs), the signal-driven cancel flag, and the tuning service (end to end).
-  local threaded='^(CostEngine|BatchCostEngine|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce|Serve|ServeLoad)\.'
+  # (a TBB arena of runs), the signal-driven cancel flag, and the tuning service (end to end),
+  # with its store-failure retry and multiplexed event stream (ServeStore: all but the paging
+  # test, which parses 16 MB of JSON and takes a minute under TSan for no thread it adds).
+  local threaded='^((CostEngine|BatchCostEngine|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce|Serve|ServeLoad)\.|ServeStore\.(AStoreFailure|AnEndTheStore|OneEventStream))'
   export TUNER_TEST_TIMEOUT_SCALE="$tsan_timeout_scale"
   echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   ctest --test-dir build-tsan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
