@@ -180,6 +180,13 @@ class Server {
     std::string out_path_, err_path_;
 };
 
+// cpp-httplib (0.11) writes to sockets without MSG_NOSIGNAL: a write to a connection the
+// server closed would raise SIGPIPE and kill the test binary instead of failing one request.
+inline const bool sigpipe_ignored = [] {
+    ::signal(SIGPIPE, SIG_IGN);
+    return true;
+}();
+
 // A small JSON client for one server.
 class Client {
   public:
@@ -200,12 +207,19 @@ class Client {
         std::string body;
         nlohmann::json json() const { return nlohmann::json::parse(body, nullptr, false); }
     };
+    // A kept-alive connection that the server has just closed (idle timeout, keep-alive limit)
+    // fails the next request's write; as HTTP clients do, such a request, which the server
+    // cannot have seen whole, is sent once more on a new connection. Any other failure is
+    // returned as status 0.
     Reply get(const std::string& path, const std::string& accept = "application/json") {
         auto r = c_.Get(path, headers(accept));
+        if (!r && r.error() == httplib::Error::Write) r = c_.Get(path, headers(accept));
         return r ? Reply{r->status, r->body} : Reply{};
     }
     Reply post(const std::string& path, const std::string& body) {
         auto r = c_.Post(path, headers(), body, "application/json");
+        if (!r && r.error() == httplib::Error::Write)
+            r = c_.Post(path, headers(), body, "application/json");
         return r ? Reply{r->status, r->body} : Reply{};
     }
     Reply post(const std::string& path, const nlohmann::json& body) {
