@@ -14,20 +14,6 @@
 using namespace pendulum;
 using namespace pendulum::app;
 
-namespace {
-
-std::string trajectory_csv(const std::vector<TrajectorySample>& samples) {
-    std::string out = "t,theta,omega,theta_ref,error,u,s,z,phihat,phi\n";
-    out.reserve(samples.size() * 180);
-    for (const auto& p : samples)
-        out += fmt::format(
-            "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
-            p.t, p.theta, p.omega, p.theta_ref, p.error, p.u, p.s, p.z, p.phihat, p.phi);
-    return out;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
     CLI::App app{
         "Simulate one controller with given gains on a scenario and report its metrics "
@@ -38,6 +24,10 @@ int main(int argc, char** argv) {
     init_logging("simulate");
     return run_guarded("simulate", app, argc, argv, [&] {
         set_log_level(o.log_level);
+        if (o.list_controllers) {
+            std::fputs(controllers_listing().c_str(), stdout);
+            return kExitOk;
+        }
         const SimulateInputs in = parse_simulate_flags(app, o);
         const ControllerKind controller = in.controller;
         const std::vector<double>& gains = in.gains;
@@ -53,7 +43,8 @@ int main(int argc, char** argv) {
             flush_stdout();
             std::vector<TrajectorySample> samples;
             rollout(scenario, controller, gains, scenario.plant, &samples);
-            write_output_flag("--trajectory", o.trajectory_path, trajectory_csv(samples));
+            write_output_flag("--trajectory", o.trajectory_path,
+                              trajectory_csv(controller, scenario, samples));
             return kExitOk;
         };
 

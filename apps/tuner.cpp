@@ -164,14 +164,18 @@ int main(int argc, char** argv) {
     init_logging("tuner");
     const int rc = run_guarded("tuner", app, argc, argv, [&]() -> int {
         set_log_level(o.log_level);
-        if (world.distributed() &&
-            (o.list_algos || !app.get_subcommands().empty()))  // the parsed ones
-            throw UsageError(
-                "mpirun",
-                "only a tuning run is spread over MPI ranks; run --list-algos, reproduce and "
-                "the service as one process");
+        if (world.distributed() && (o.list_algos || o.list_controllers ||
+                                    !app.get_subcommands().empty()))  // the parsed ones
+            throw UsageError("mpirun",
+                             "only a tuning run is spread over MPI ranks; run --list-algos, "
+                             "--list-controllers, reproduce and "
+                             "the service as one process");
         if (o.list_algos) {
             print_algorithms();
+            return kExitOk;
+        }
+        if (o.list_controllers) {
+            std::fputs(controllers_listing().c_str(), stdout);
             return kExitOk;
         }
         if (const auto rc = serve::run_service_command(*service)) return *rc;

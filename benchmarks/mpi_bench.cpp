@@ -44,7 +44,7 @@ Scenario robust(bool one_step) {
 }
 
 std::vector<double> swarm() {
-    const auto& info = controller_info(ControllerKind::astsmc);
+    const auto& info = controller_info(controller_kind("astsmc"));
     std::vector<double> gains;
     for (int i = 0; i < kVectors; ++i)
         for (std::size_t j = 0; j < info.dimension(); ++j)
@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
             ++it;
         }
     int n = static_cast<int>(args.size());
-    CostEngine engine(robust(one_step), ControllerKind::astsmc, g_threads);
+    CostEngine engine(robust(one_step), controller_kind("astsmc"), g_threads);
     mpi::DistributedEvaluator evaluator(engine, g_world);
     if (!g_world.root()) {
         evaluator.serve();

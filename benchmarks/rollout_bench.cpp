@@ -1,8 +1,10 @@
-// Microbenchmarks: rollout throughput, scalar (plant steps/s) and batched (particle-steps/s, a
-// particle being one (gain vector, plant) lane), batch evaluation over threads, a whole paper
-// PSO run, and the PSO's own overhead per iteration.
+// Microbenchmarks: rollout throughput of every controller of the registry in both modes, scalar
+// (plant steps/s) and batched on every SIMD target the CPU has (particle-steps/s, a particle
+// being one (gain vector, plant) lane; the counter ns_per_step is its inverse), batch evaluation
+// over threads, a whole paper PSO run, and the PSO's own overhead per iteration.
 // Run: build/bin/rollout_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
+#include <fmt/format.h>
 #include <tbb/info.h>
 
 #include <algorithm>
@@ -22,29 +24,38 @@ Scenario scenario_named(const std::string& name, SimulationMode mode) {
     return s;
 }
 
+// ns per item, from a count of items: Google Benchmark divides a rate counter by the time, and
+// kInvert turns that over, so items·1e-9 gives ns per item.
+benchmark::Counter ns_per(double items) {
+    return benchmark::Counter(items * 1e-9,
+                              benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
 void BM_Rollout(benchmark::State& state, ControllerKind kind, SimulationMode mode) {
     const Scenario s = scenario_named("paper-nominal", mode);
-    const std::vector<double> gains = controller_info(kind).paper_gains;
+    const std::vector<double> gains = controller_info(kind).example_gains;
     for (auto _ : state) {
         RolloutResult r = rollout(s, kind, gains, s.plant);
         benchmark::DoNotOptimize(r.metrics.itae);
     }
     state.SetItemsProcessed(state.iterations() * s.steps);  // plant steps per second
+    state.counters["ns_per_step"] = ns_per(static_cast<double>(state.iterations() * s.steps));
 }
 
 // The batched kernel on one core, in particle-steps per second (a particle: one (gain vector,
-// plant) lane), on 32 lanes of paper-nominal. `spread` 0: the paper's gains, each lane nudged by
-// 1e-6 so no two are alike, every metric summed: the like-for-like counterpart of BM_Rollout.
-// `spread` 0.3: gains spread ±30% around the paper's and only the cost's metric summed, as a
-// tuner sees them (lanes then sit in different quadrants of the sine: both kernels run).
-void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget target,
-                     double spread) {
+// plant) lane), on 32 lanes of paper-nominal. `spread` 0: the law's example gains (the paper's
+// where it has them), each lane nudged by 1e-6 so no two are alike, every metric summed: the
+// like-for-like counterpart of BM_Rollout. `spread` 0.3: gains spread ±30% around them and only
+// the cost's metric summed, as a tuner sees them (lanes then sit in different quadrants of the
+// sine: both kernels run).
+void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimulationMode mode,
+                     SimdTarget target, double spread) {
     const auto& targets = available_simd_targets();
     if (std::find(targets.begin(), targets.end(), target) == targets.end()) {
         state.SkipWithError("SIMD target not available on this CPU");
         return;
     }
-    const Scenario s = scenario_named("paper-nominal", SimulationMode::zoh);
+    const Scenario s = scenario_named("paper-nominal", mode);
     constexpr int kLanes = 32;
     const auto& info = controller_info(kind);
     const std::size_t dim = info.dimension();
@@ -53,7 +64,7 @@ void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget ta
         for (std::size_t j = 0; j < dim; ++j) {
             const double u =
                 ((i * 7 + static_cast<int>(j) * 3) % kLanes) / (kLanes - 1.0);  // in [0, 1]
-            gains.push_back(info.paper_gains[j] *
+            gains.push_back(info.example_gains[j] *
                             (spread > 0 ? 1 + spread * (2 * u - 1) : 1 + 1e-6 * i));
         }
     std::vector<RolloutJob> jobs;
@@ -66,14 +77,16 @@ void BM_RolloutBatch(benchmark::State& state, ControllerKind kind, SimdTarget ta
         benchmark::DoNotOptimize(results.data());
     }
     state.SetItemsProcessed(state.iterations() * kLanes * s.steps);  // particle-steps per second
+    state.counters["ns_per_step"] =
+        ns_per(static_cast<double>(state.iterations() * kLanes * s.steps));
 }
 
 // 30 gain vectors (one PSO swarm) on hardware-robust: 240 rollouts per batch.
 void BM_BatchHardwareRobust(benchmark::State& state) {
     const int threads = static_cast<int>(state.range(0));
     CostEngine engine(scenario_named("hardware-robust", SimulationMode::zoh),
-                      ControllerKind::astsmc, threads);
-    const auto& info = controller_info(ControllerKind::astsmc);
+                      controller_kind("astsmc"), threads);
+    const auto& info = controller_info(controller_kind("astsmc"));
     std::vector<double> gains;
     for (int i = 0; i < 30; ++i)
         for (std::size_t j = 0; j < info.dimension(); ++j)
@@ -92,11 +105,11 @@ void BM_BatchHardwareRobust(benchmark::State& state) {
 // evaluations (100 iterations of 30 particles) on paper-nominal, through the cost engine.
 void BM_PsoPaperNominal(benchmark::State& state) {
     const int threads = static_cast<int>(state.range(0));
-    CostEngine engine(scenario_named("paper-nominal", SimulationMode::zoh), ControllerKind::stsmc,
-                      threads);
+    CostEngine engine(scenario_named("paper-nominal", SimulationMode::zoh),
+                      controller_kind("stsmc"), threads);
     opt::Problem p;
-    p.lower = controller_info(ControllerKind::stsmc).lower;
-    p.upper = controller_info(ControllerKind::stsmc).upper;
+    p.lower = controller_info(controller_kind("stsmc")).lower;
+    p.upper = controller_info(controller_kind("stsmc")).upper;
     p.objective = [&engine](std::span<const double> x, std::span<double> f) {
         engine.evaluate(x, f);
     };
@@ -130,32 +143,36 @@ void BM_PsoOverheadPerIteration(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(BM_Rollout, smc_zoh, ControllerKind::smc, SimulationMode::zoh);
-BENCHMARK_CAPTURE(BM_Rollout, stsmc_zoh, ControllerKind::stsmc, SimulationMode::zoh);
-BENCHMARK_CAPTURE(BM_Rollout, astsmc_zoh, ControllerKind::astsmc, SimulationMode::zoh);
-BENCHMARK_CAPTURE(BM_Rollout, smc_continuous, ControllerKind::smc, SimulationMode::continuous);
-BENCHMARK_CAPTURE(BM_Rollout, stsmc_continuous, ControllerKind::stsmc, SimulationMode::continuous);
-BENCHMARK_CAPTURE(BM_Rollout, astsmc_continuous, ControllerKind::astsmc,
-                  SimulationMode::continuous);
-BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh, ControllerKind::smc, SimdTarget::avx2, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh, ControllerKind::stsmc, SimdTarget::avx2, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh, ControllerKind::astsmc, SimdTarget::avx2, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_spread, ControllerKind::smc, SimdTarget::avx2, 0.3);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread, ControllerKind::stsmc, SimdTarget::avx2, 0.3);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_spread, ControllerKind::astsmc, SimdTarget::avx2,
-                  0.3);
-BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_avx512, ControllerKind::smc, SimdTarget::avx512, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_avx512, ControllerKind::stsmc, SimdTarget::avx512,
-                  0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_avx512, ControllerKind::astsmc, SimdTarget::avx512,
-                  0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_spread_avx512, ControllerKind::stsmc,
-                  SimdTarget::avx512, 0.3);
-BENCHMARK_CAPTURE(BM_RolloutBatch, smc_zoh_generic, ControllerKind::smc, SimdTarget::generic, 0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, stsmc_zoh_generic, ControllerKind::stsmc, SimdTarget::generic,
-                  0.0);
-BENCHMARK_CAPTURE(BM_RolloutBatch, astsmc_zoh_generic, ControllerKind::astsmc, SimdTarget::generic,
-                  0.0);
+// Every controller in both modes: scalar, then batched on each SIMD target, zoh beside
+// continuous (names BM_Rollout/LAW_MODE and BM_RolloutBatch/LAW_MODE_TARGET).
+int register_rollout_benchmarks() {
+    const SimulationMode modes[] = {SimulationMode::zoh, SimulationMode::continuous};
+    for (const auto& c : all_controllers())
+        for (SimulationMode mode : modes)
+            benchmark::RegisterBenchmark(
+                fmt::format("BM_Rollout/{}_{}", c.name, mode_name(mode)).c_str(),
+                [kind = c.kind, mode](benchmark::State& st) { BM_Rollout(st, kind, mode); });
+    for (SimdTarget target : {SimdTarget::avx512, SimdTarget::avx2, SimdTarget::generic})
+        for (const auto& c : all_controllers())
+            for (SimulationMode mode : modes)
+                benchmark::RegisterBenchmark(fmt::format("BM_RolloutBatch/{}_{}_{}", c.name,
+                                                         mode_name(mode), simd_target_name(target))
+                                                 .c_str(),
+                                             [kind = c.kind, mode, target](benchmark::State& st) {
+                                                 BM_RolloutBatch(st, kind, mode, target, 0.0);
+                                             });
+    for (SimdTarget target : {SimdTarget::avx512, SimdTarget::avx2})
+        for (const char* name : {"smc", "stsmc", "astsmc"})
+            benchmark::RegisterBenchmark(
+                fmt::format("BM_RolloutBatch/{}_zoh_spread_{}", name, simd_target_name(target))
+                    .c_str(),
+                [kind = controller_kind(name), target](benchmark::State& st) {
+                    BM_RolloutBatch(st, kind, SimulationMode::zoh, target, 0.3);
+                });
+    return 0;
+}
+[[maybe_unused]] const int kRegistered = register_rollout_benchmarks();
+
 BENCHMARK(BM_BatchHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoPaperNominal)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoOverheadPerIteration)->Unit(benchmark::kMicrosecond);

@@ -6,6 +6,7 @@
 #include "core/batch_kernel.hpp"
 
 #include "core/lanes_simd.hpp"
+#include "core/rollout_kernel.hpp"
 
 #define PENDULUM_CAT_(a, b) a##b
 #define PENDULUM_CAT(a, b) PENDULUM_CAT_(a, b)
@@ -25,20 +26,21 @@ namespace {
 constexpr int kWidth = PENDULUM_BATCH_WIDTH;
 using L = simd::Lanes<kWidth>;
 
-void rollout_zoh(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
-                 LaneOutcome* out) {
-    switch (kind) {
-        case ControllerKind::smc:
-            return simd::rollout_zoh<L, ControllerKind::smc>(setup, lanes, out);
-        case ControllerKind::stsmc:
-            return simd::rollout_zoh<L, ControllerKind::stsmc>(setup, lanes, out);
-        case ControllerKind::astsmc:
-            return simd::rollout_zoh<L, ControllerKind::astsmc>(setup, lanes, out);
-    }
+// Every law of the registry, in both modes (and zoh with a sensor), from one template each.
+void rollout(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
+             LaneOutcome* out, double* ring) {
+    simd::visit_law(kind, [&]<class Law>() {
+        if (setup.continuous)
+            simd::rollout_continuous<L, Law>(setup, lanes, out);
+        else if (setup.sensed)
+            simd::rollout_zoh<L, Law, true>(setup, lanes, out, ring);
+        else
+            simd::rollout_zoh<L, Law, false>(setup, lanes, out);
+    });
 }
 
 }  // namespace
 
-BatchKernel PENDULUM_CAT(batch_kernel_, PENDULUM_SIMD_TARGET)() { return {kWidth, &rollout_zoh}; }
+BatchKernel PENDULUM_CAT(batch_kernel_, PENDULUM_SIMD_TARGET)() { return {kWidth, &rollout}; }
 
 }  // namespace pendulum

@@ -1,16 +1,18 @@
 #pragma once
 // The batched rollout kernel's entry points, one per instruction set: core/batch_kernel.cpp is
-// compiled once for baseline x86-64 and, where the compiler can, once more with -mavx2
-// (core/CMakeLists.txt). core/batch_rollout.cpp picks one at run time.
-#include "core/rollout_kernel.hpp"
+// compiled once for baseline x86-64 and, where the compiler can, once more with -mavx2 and once
+// with -mavx512f -mavx512dq (core/CMakeLists.txt). core/batch_rollout.cpp picks one at run time.
+#include "core/controller.hpp"
+#include "core/kernel_types.hpp"
 
 namespace pendulum {
 
 struct BatchKernel {
     int width;  // lanes per call
-    // Rolls out exactly `width` lanes in zoh mode (docs/model.md §5.2); out[i] for lanes[i].
-    void (*rollout_zoh)(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
-                        LaneOutcome* out);
+    // Rolls out exactly `width` lanes of the law `kind`, in the setup's mode (docs/model.md §5);
+    // out[i] for lanes[i]. A zoh setup with a sensor delay needs 2·delay·width doubles at `ring`.
+    void (*rollout)(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
+                    LaneOutcome* out, double* ring);
 };
 
 BatchKernel batch_kernel_generic();  // baseline x86-64 (SSE2), or whatever the compiler targets

@@ -77,8 +77,7 @@ int batch_width(SimdTarget target) { return kernel_for(target).width; }
 void rollout_batch(const Scenario& scenario, ControllerKind controller,
                    std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
                    SimdTarget target, MetricMask wanted) {
-    if (scenario.mode != SimulationMode::zoh)
-        throw std::invalid_argument("rollout_batch: zoh scenarios only");
+    controller_info(controller);  // throws for an unknown kind
     if (results.size() != jobs.size())
         throw std::invalid_argument("rollout_batch: one result per job");
     const BatchKernel kernel = kernel_for(target);
@@ -87,13 +86,17 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
     const RolloutProblem problem(scenario, wanted);
     LaneSpec lanes[kMaxWidth];
     LaneOutcome outcomes[kMaxWidth];
+    const RolloutSetup& setup = problem.setup();
+    std::vector<double> ring;  // the sensor's delay line, one for every group in turn
+    if (setup.sensed && setup.delay > 0)
+        ring.resize(static_cast<std::size_t>(2 * setup.delay) * width);
     for (std::size_t first = 0; first < jobs.size(); first += width) {
         const std::size_t count = std::min(width, jobs.size() - first);
         for (std::size_t i = 0; i < width; ++i) {
             const RolloutJob& job = jobs[first + std::min(i, count - 1)];  // pad: repeat the last
             lanes[i] = lane_spec(scenario, job.gains, *job.plant);
         }
-        kernel.rollout_zoh(controller, problem.setup(), lanes, outcomes);
+        kernel.rollout(controller, setup, lanes, outcomes, ring.data());
         for (std::size_t i = 0; i < count; ++i)
             results[first + i] = rollout_result(outcomes[i], problem.setup().metrics);
     }

@@ -1,8 +1,8 @@
 #pragma once
-// Batched zoh rollouts (docs/model.md §5.2): (gain vector, simulated plant) jobs stepped in
-// lockstep, W at a time, by the vector units. The kernel is `rollout`'s own
-// (core/rollout_kernel.hpp) at width W, so each job's result is bit-identical to `rollout` of the
-// same pair, whatever its position in the batch and whatever the other lanes do.
+// Batched rollouts, zoh or continuous (docs/model.md §5): (gain vector, simulated plant) jobs stepped in lockstep,
+// W at a time, by the vector units. The kernel is `rollout`'s own (core/rollout_kernel.hpp) at
+// width W, so each job's result is bit-identical to `rollout` of the same pair, whatever its
+// position in the batch and whatever the other lanes do.
 #include <span>
 #include <string_view>
 #include <vector>
@@ -30,11 +30,11 @@ struct RolloutJob {
     const PlantParams* plant;  // the simulated plant
 };
 
-// results[i] = rollout(scenario, controller, jobs[i].gains, *jobs[i].plant), for a zoh scenario,
-// except that only the `wanted` metrics are summed (the others are left 0, or null): a cost
-// needs only its own (cost_metrics), and the rest is a third of the work. Runs the jobs in
-// groups of batch_width(target), padding the last group with copies of its last job (their
-// results are dropped). Serial: callers parallelise over groups.
+// results[i] = rollout(scenario, controller, jobs[i].gains, *jobs[i].plant), except that only the
+// `wanted` metrics are summed (the others are left 0, or null): a cost needs only its own
+// (cost_metrics), and the rest is a third of the work. Runs the jobs in groups of
+// batch_width(target), padding the last group with copies of its last job (their results are
+// dropped). Serial: callers parallelise over groups.
 void rollout_batch(const Scenario& scenario, ControllerKind controller,
                    std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
                    SimdTarget target = default_simd_target(), MetricMask wanted = kEveryMetric);

@@ -3,57 +3,78 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <stdexcept>
 
+#include "core/controllers/registry.hpp"
 #include "core/errors.hpp"
 
 namespace pendulum {
 
 namespace {
-// Built once, at first use. The bounds are docs/model.md §3.8's defaults; test_controller.cpp
-// checks them element by element (GCC 12 at -O3 with AVX-512 once turned {0.1, 0.1, 0.1, 0.0} into
-// four 0.1s).
+
+template <class Array>
+std::vector<double> numbers(const Array& a) {
+    return std::vector<double>(a.begin(), a.end());
+}
+
+template <class Array>
+std::vector<std::string> words(const Array& a) {
+    return std::vector<std::string>(a.begin(), a.end());
+}
+
+// Built once, at first use, from the registry (the boxes are docs/model.md §3.8's).
+// test_controller.cpp checks the bounds element by element (GCC 12 at -O3 with AVX-512 once turned {0.1, 0.1, 0.1, 0.0} into four 0.1s).
 const std::vector<ControllerInfo>& catalogue() {
-    static const std::vector<ControllerInfo> controllers = {
-        {ControllerKind::smc,
-         "smc",
-         "classical sliding-mode control, u = (J/km)(a + k sgn s)",
-         {"c", "k"},
-         {0.1, 0.1},
-         {20.0, 50.0},
-         {9.9379, 37.1658}},
-        {ControllerKind::stsmc,
-         "stsmc",
-         "super-twisting SMC, u = (J/km)(a + k1 sqrt|s| sgn s + k2 z), z' = sgn s",
-         {"c", "k1", "k2"},
-         {0.1, 0.1, 0.1},
-         {20.0, 50.0, 50.0},
-         {6.8089, 4.9999, 3.7992}},
-        {ControllerKind::astsmc,
-         "astsmc",
-         "adaptive super-twisting SMC with disturbance estimate phihat' = -(n/J) s",
-         {"c", "k3", "k4", "n"},
-         {0.1, 0.1, 0.1, 0.0},
-         {20.0, 50.0, 50.0, 0.1},
-         {18.0941, 47.4657, 17.1689, 0.0009}},
-    };
+    static const std::vector<ControllerInfo> controllers = [] {
+        std::vector<ControllerInfo> out;
+        simd::for_each_law([&]<class Law>() {
+            out.push_back({ControllerKind{static_cast<std::uint8_t>(out.size())}, Law::name,
+                           Law::description, words(Law::gain_names), numbers(Law::lower),
+                           numbers(Law::upper), numbers(Law::paper_gains),
+                           numbers(Law::example_gains), words(Law::trace_names),
+                           static_cast<std::size_t>(Law::states)});
+        });
+        return out;
+    }();
     return controllers;
 }
+
 }  // namespace
 
 std::span<const ControllerInfo> all_controllers() { return catalogue(); }
 
 const ControllerInfo& controller_info(ControllerKind kind) {
-    return catalogue()[static_cast<std::size_t>(kind)];
+    const auto i = static_cast<std::size_t>(kind);
+    if (i >= catalogue().size()) throw std::invalid_argument("controller_info: unknown kind");
+    return catalogue()[i];
 }
 
 std::string_view controller_name(ControllerKind kind) { return controller_info(kind).name; }
+
+const std::string& controller_names_text() {
+    static const std::string text = [] {
+        std::string t;
+        const auto& c = catalogue();
+        for (std::size_t i = 0; i < c.size(); ++i)
+            t += fmt::format("{}{}", i == 0 ? "" : i + 1 == c.size() ? " or " : ", ", c[i].name);
+        return t;
+    }();
+    return text;
+}
 
 ControllerKind parse_controller(std::string_view name, const std::string& source,
                                 const std::string& field) {
     for (const auto& c : catalogue())
         if (c.name == name) return c.kind;
-    throw InputError(source, field,
-                     fmt::format("unknown controller '{}' (expected smc, stsmc or astsmc)", name));
+    throw InputError(
+        source, field,
+        fmt::format("unknown controller '{}' (expected {})", name, controller_names_text()));
+}
+
+ControllerKind controller_kind(std::string_view name) {
+    for (const auto& c : catalogue())
+        if (c.name == name) return c.kind;
+    throw std::invalid_argument(fmt::format("controller_kind: no law named '{}'", name));
 }
 
 void validate_gains(ControllerKind kind, std::span<const double> gains, const std::string& source,

@@ -1,7 +1,8 @@
 #pragma once
-// Controller catalogue (docs/model.md §3): names, gain names in order, default tuning box, paper
-// gains.
-#include <array>
+// The controller catalogue (docs/model.md §3): every control law of the registry
+// (core/controllers/registry.hpp) with its name, gain names in order, default tuning box, and the paper's gains where it has
+// them. Built once from the laws' own files.
+#include <cstdint>
 #include <span>
 #include <string>
 #include <string_view>
@@ -9,7 +10,9 @@
 
 namespace pendulum {
 
-enum class ControllerKind { smc, stsmc, astsmc };
+// A control law: its position in the registry (core/controllers/registry.hpp). A plain enum with
+// no named values, so it carries no code into the kernel's translation units.
+enum class ControllerKind : std::uint8_t {};
 
 struct ControllerInfo {
     ControllerKind kind;
@@ -18,18 +21,27 @@ struct ControllerInfo {
     std::vector<std::string> gain_names;
     std::vector<double> lower;  // default tuning box
     std::vector<double> upper;
-    std::vector<double> paper_gains;  // the paper's Table 3
+    std::vector<double> paper_gains;       // the paper's Table 3; empty for a law the paper lacks
+    std::vector<double> example_gains;     // a stable point: the paper's gains, or the law's own
+    std::vector<std::string> trace_names;  // the law's own columns of a trajectory
+    std::size_t states;                    // controller states
 
     std::size_t dimension() const { return gain_names.size(); }
 };
 
-// Every controller, in a fixed order (smc, stsmc, astsmc).
+// Every controller, in registry order (smc, stsmc, astsmc, pid, backstepping, adrc).
 std::span<const ControllerInfo> all_controllers();
 const ControllerInfo& controller_info(ControllerKind kind);
+std::string_view controller_name(ControllerKind kind);
+// "smc, stsmc, astsmc, pid, backstepping or adrc", for messages and help texts.
+const std::string& controller_names_text();
+
 // Throws InputError(source, field, ...) for an unknown name.
 ControllerKind parse_controller(std::string_view name, const std::string& source = "",
                                 const std::string& field = "controller");
-std::string_view controller_name(ControllerKind kind);
+// The law called `name`, for code that names one (tests, benchmarks, reports); throws
+// std::invalid_argument for an unknown name.
+ControllerKind controller_kind(std::string_view name);
 
 // Checks a gain vector: right count, all finite. Throws InputError naming `field`.
 void validate_gains(ControllerKind kind, std::span<const double> gains, const std::string& source,

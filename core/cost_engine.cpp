@@ -67,12 +67,10 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
         slots.push_back(k - begin);
         jobs.push_back({g, &plants_[k % variants]});
     }
-    // zoh runs batch_width jobs per kernel call, in lockstep (core/batch_rollout.hpp), summing
-    // only the cost's metrics; a job's result does not depend on its group (nor on the lane width:
-    // the one-lane kernel gives the same bits), so the grouping changes no bit. Continuous mode
-    // is scalar: groups of one.
-    const bool batched = scenario_.mode == SimulationMode::zoh;
-    const std::size_t width = batched ? static_cast<std::size_t>(batch_width(simd_target_)) : 1;
+    // batch_width jobs per kernel call, in lockstep (core/batch_rollout.hpp), in either mode,
+    // summing only the cost's metrics; a job's result does not depend on its group (nor on the
+    // lane width: the one-lane kernel gives the same bits), so the grouping changes no bit.
+    const std::size_t width = static_cast<std::size_t>(batch_width(simd_target_));
     const MetricMask wanted = cost_metrics(scenario_);
     const auto run_group = [&](std::size_t group) {
         const std::size_t first = group * width;
@@ -81,7 +79,7 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
         RolloutResult results[kMaxBatchWidth];
         // A lone job (a one-point method such as NLopt's, or the last of a batch) runs on the
         // one-lane kernel: same bits, without paying for the padding lanes.
-        if (batched && group_jobs.size() > 1)
+        if (group_jobs.size() > 1)
             rollout_batch(scenario_, controller_, group_jobs, std::span(results, group_jobs.size()),
                           simd_target_, wanted);
         else

@@ -1,7 +1,7 @@
 #pragma once
 // The cost engine: evaluates batches of gain vectors on all cores. Each (gain vector, plant
-// variant) pair is a job; in zoh mode the jobs run batch_width at a time through the batched
-// kernel (core/batch_rollout.hpp), one group per TBB task; in continuous mode one job per task.
+// variant) pair is a job; the jobs run batch_width at a time through the batched kernel
+// (core/batch_rollout.hpp), in zoh or continuous mode, one group per TBB task.
 // Results are written by index, and a job's result does not depend on its group, so any thread
 // count gives the same bits, and the same bits as `evaluate_scenario`.
 #include <tbb/task_arena.h>

@@ -60,6 +60,8 @@ struct Lanes<1> {
     static double lane(D x, int) { return x; }
     static bool lane(M m, int) { return m; }
     static void set_lane(D& x, int, double v) { x = v; }
+    static D load(const double* p) { return *p; }
+    static void store(D x, double* p) { *p = x; }
 };
 
 // Lane-wise helpers with the exact semantics of the scalar code they stand for.
@@ -86,6 +88,20 @@ template <class L>
 PENDULUM_SIMD_INLINE typename L::D sgn(typename L::D s) {
     const typename L::D one = L::splat(1.0), zero = L::splat(0.0);
     return L::select(s > zero, one, zero) - L::select(s < zero, one, zero);
+}
+
+// std::nearbyint in the default rounding mode (to nearest, ties to even), lane-wise: for
+// |x| < 2^52, |x| + 2^52 lands where the spacing of doubles is 1, so the addition rounds |x| to
+// an integer (ties to even, as 2^52 is even) and the subtraction is exact; from 2^52 on, every
+// double is an integer already. The sign is x's, as nearbyint keeps it (−0.3 → −0). NaN and ±∞
+// pass through.
+template <class L>
+PENDULUM_SIMD_INLINE typename L::D round_half_even(typename L::D x) {
+    using D = typename L::D;
+    const D two52 = L::splat(0x1p52);
+    const D ax = abs<L>(x);
+    const D rounded = L::select(ax < two52, (ax + two52) - two52, ax);
+    return L::from_bits(L::bits(rounded) | (L::bits(x) & INT64_MIN));
 }
 
 // std::isfinite, lane-wise: |x| ≤ DBL_MAX is false for ±∞ and NaN.

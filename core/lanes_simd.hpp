@@ -104,6 +104,15 @@ struct Lanes {
     [[gnu::always_inline]] static void set_lane(D& x, int i, double v) {
         x.v[i / kNativeWidth][i % kNativeWidth] = v;
     }
+    [[gnu::always_inline]] static D load(const double* p) {  // W consecutive doubles
+        D r;
+        for (int k = 0; k < parts; ++k)
+            r.v[k].copy_from(p + k * kNativeWidth, stdx::element_aligned);
+        return r;
+    }
+    [[gnu::always_inline]] static void store(D x, double* p) {
+        for (int k = 0; k < parts; ++k) x.v[k].copy_to(p + k * kNativeWidth, stdx::element_aligned);
+    }
 
     // Lane-wise operators, as the scalar pack has them built in.
 #define PENDULUM_SIMD_BINARY(T, OP, RHS, RESULT)                       \
@@ -131,6 +140,7 @@ struct Lanes {
     PENDULUM_SIMD_BINARY(I, |, I, I)
     PENDULUM_SIMD_BINARY(I, ^, I, I)
     PENDULUM_SIMD_BINARY(I, &, std::int64_t, I)
+    PENDULUM_SIMD_BINARY(I, |, std::int64_t, I)
     PENDULUM_SIMD_BINARY(I, +, std::int64_t, I)
     PENDULUM_SIMD_BINARY(I, <<, int, I)
 #undef PENDULUM_SIMD_ARITH

@@ -1,69 +1,27 @@
 #pragma once
-// The zoh rollout (docs/model.md §3, §5.2), written once for any lane pack (core/lanes.hpp).
-// `rollout` runs it with the scalar pack, the batched path (core/batch_rollout.hpp) with W lanes in
+// The rollout (docs/model.md: the plant §1, the sensor §4, the discretisation §5), written once for any lane
+// pack (core/lanes.hpp) and any law of the registry (core/controllers/registry.hpp). `rollout`
+// runs it with the scalar pack, the batched path (core/batch_rollout.hpp) with W lanes in
 // lockstep, each lane a (gain vector, simulated plant) pair. Both evaluate every formula in the
-// order docs/model.md writes it, with the same sine, so a lane computes the bits `rollout`
-// computes.
+// order docs/model.md writes it, with the same sine, so a lane computes the bits
+// `rollout` computes, in zoh and in continuous mode.
 //
 // This header is compiled into the target-specific kernel translation units, so it sees the
-// scenario only through the plain structs below (see core/lanes.hpp on multi-target builds);
-// core/rollout_setup.hpp builds them from a Scenario.
+// scenario only through the plain structs of core/kernel_types.hpp (see core/lanes.hpp on
+// multi-target builds); core/rollout_setup.hpp builds them from a Scenario.
 #include <cstdint>
 #include <type_traits>
 
-#include "core/controller.hpp"
+#include "core/controllers/registry.hpp"
+#include "core/kernel_types.hpp"
 #include "core/metrics_accumulator.hpp"
 #include "core/sine.hpp"
 
 namespace pendulum {
-
-// θd(t) (docs/model.md §2.1): a step holds `value`; a sine is offset + amplitude·sin(omega·t).
-struct ReferenceTerm {
-    bool is_step;
-    double value, offset, amplitude, omega;  // omega = (2π)·F
-};
-
-// One entry of φ(t), active for t ≥ start: a step adds `value`, a sine amplitude·sin(omega·t).
-struct DisturbanceTerm {
-    bool is_step;
-    double start, value, amplitude, omega;  // omega = (2π)·F
-};
-
-// What every lane of a rollout shares: the scenario, and the nominal plant the law uses (§2).
-struct RolloutSetup {
-    double h;
-    std::int64_t steps;  // N
-    double theta0, omega0, phihat0;
-    ReferenceTerm reference;
-    const DisturbanceTerm* disturbances;
-    int disturbance_count;
-    bool clip;
-    double u_max;
-    double C_over_J, mdg_over_J, J_over_km, J;  // nominal plant
-    MetricsSetup metrics;
-};
-
-// One lane: the gains, as the law uses them, and the simulated plant.
-struct LaneSpec {
-    double c, ka, kb;             // (c, k) | (c, k1, k2) | (c, k3, k4); kb = 0 for smc
-    double n_over_J, h_n_over_J;  // astsmc's adaptation rate n/J (nominal J), and h·n/J
-    double km, C, mdg, J;         // simulated plant; mdg = (m·d)·g
-};
-
-struct LaneOutcome {
-    bool diverged;
-    std::int64_t diverged_at;  // sample k at which the state left the finite box, −1 if not
-    MetricSums sums;           // meaningful only when !diverged
-};
-
 namespace simd {
 inline namespace PENDULUM_SIMD_TARGET {
 
 inline constexpr double kDivergenceAngle = 1000.0;  // rad, docs/model.md §6
-
-struct RefSample {
-    double th, thd, thdd;  // θd, θ̇d, θ̈d
-};
 
 // θd(t) and its analytic derivatives; the same for every lane. Sine: θd = O + A·sin(ω t),
 // θ̇d = (A·ω)·cos(ω t), θ̈d = −((A·ω)·ω)·sin(ω t).
@@ -90,22 +48,18 @@ inline double disturbance_at(const RolloutSetup& setup, double t) {
     return phi;
 }
 
-// The per-lane constants as packs.
+// The simulated plant of each lane, and its gains, as packs.
 template <class L>
 struct LanePacks {
     using D = typename L::D;
-    D c = L::splat(0), ka = L::splat(0), kb = L::splat(0), h_n_over_J = L::splat(0),
-      n_over_J = L::splat(0);
     D km = L::splat(0), C = L::splat(0), mdg = L::splat(0), J = L::splat(0);
+    Packs<L, kMaxGains> gains;
 
     explicit LanePacks(const LaneSpec* lanes) {
+        for (auto& g : gains.v) g = L::splat(0);
         for (int i = 0; i < L::width; ++i) {
             const LaneSpec& s = lanes[i];
-            L::set_lane(c, i, s.c);
-            L::set_lane(ka, i, s.ka);
-            L::set_lane(kb, i, s.kb);
-            L::set_lane(n_over_J, i, s.n_over_J);
-            L::set_lane(h_n_over_J, i, s.h_n_over_J);
+            for (int j = 0; j < kMaxGains; ++j) L::set_lane(gains.v[j], i, s.gains[j]);
             L::set_lane(km, i, s.km);
             L::set_lane(C, i, s.C);
             L::set_lane(mdg, i, s.mdg);
@@ -114,8 +68,8 @@ struct LanePacks {
     }
 };
 
-// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (docs/model.md §1.1), with sin θ supplied so
-// the law and the plant share one sine per stage.
+// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (docs/model.md §1.1), with sin θ supplied so the law and the
+// plant share one sine per stage when the law sees the true state.
 template <class L>
 PENDULUM_SIMD_INLINE typename L::D plant_acceleration(const LanePacks<L>& p,
                                                       typename L::D sin_theta, typename L::D omega,
@@ -123,42 +77,57 @@ PENDULUM_SIMD_INLINE typename L::D plant_acceleration(const LanePacks<L>& p,
     return (p.km * u + phi - p.C * omega - p.mdg * sin_theta) / p.J;
 }
 
+// The clip to ±u_max after the law, when the scenario sets u_max.
 template <class L>
-struct ControlOutput {
-    typename L::D u, s, e;
-};
-
-// eq. 5-12, 20-31 as docs/model.md §3 writes them, evaluated left to right; u clipped to ±u_max.
-template <class L, ControllerKind K>
-PENDULUM_SIMD_INLINE ControlOutput<L> control_law(const RolloutSetup& setup, const LanePacks<L>& p,
-                                                  typename L::D theta, typename L::D omega,
-                                                  typename L::D sin_theta, const RefSample& r,
-                                                  typename L::D z, typename L::D phihat) {
-    using D = typename L::D;
-    const D e = r.th - theta;
-    const D edot = r.thd - omega;
-    const D s = edot + p.c * e;  // sliding surface
-    // equivalent part, acceleration units
-    const D a = r.thdd + setup.C_over_J * omega + setup.mdg_over_J * sin_theta + p.c * edot;
-    D v;
-    if constexpr (K == ControllerKind::smc) {
-        v = a + p.ka * sgn<L>(s);
-    } else if constexpr (K == ControllerKind::stsmc) {
-        v = a + p.ka * L::sqrt(abs<L>(s)) * sgn<L>(s) + p.kb * z;
-    } else {
-        v = a - phihat / setup.J + p.ka * L::sqrt(abs<L>(s)) * sgn<L>(s) + p.kb * z;
-    }
-    D u = setup.J_over_km * v;
+PENDULUM_SIMD_INLINE typename L::D clip(const RolloutSetup& setup, typename L::D u) {
     if (setup.clip) u = min<L>(max<L>(u, L::splat(-setup.u_max)), L::splat(setup.u_max));
-    return {u, s, e};
+    return u;
 }
 
-// docs/model.md §6's divergence test, inverted: θ and θ̇ finite and |θ| ≤ 1000 (|θ| ≤ 1000 is false
-// for NaN and ±∞ too).
+// docs/model.md §6's divergence test, inverted: θ and θ̇ finite and |θ| ≤ 1000 (|θ| ≤ 1000 is false for NaN
+// and ±∞ too).
 template <class L>
 PENDULUM_SIMD_INLINE typename L::M inside_finite_box(typename L::D theta, typename L::D omega) {
     return L::mask_and(abs<L>(theta) <= L::splat(kDivergenceAngle), is_finite<L>(omega));
 }
+
+template <class L, int N>
+PENDULUM_SIMD_INLINE Packs<L, N> select_packs(typename L::M m, const Packs<L, N>& a,
+                                              const Packs<L, N>& b) {
+    Packs<L, N> r = b;
+    for (int i = 0; i < N; ++i) r.v[i] = L::select(m, a.v[i], b.v[i]);
+    return r;
+}
+
+// x + h·d, component by component (an RK4 stage's state).
+template <class L, int N>
+PENDULUM_SIMD_INLINE Packs<L, N> advance(const Packs<L, N>& x, double h, const Packs<L, N>& d) {
+    Packs<L, N> r = x;
+    for (int i = 0; i < N; ++i) r.v[i] = x.v[i] + h * d.v[i];
+    return r;
+}
+
+// x + (h/6)·(k1 + 2·k2 + 2·k3 + k4), component by component.
+template <class L, int N>
+PENDULUM_SIMD_INLINE Packs<L, N> rk4_combine(const Packs<L, N>& x, double h6, const Packs<L, N>& k1,
+                                             const Packs<L, N>& k2, const Packs<L, N>& k3,
+                                             const Packs<L, N>& k4) {
+    Packs<L, N> r = x;
+    for (int i = 0; i < N; ++i)
+        r.v[i] = x.v[i] + h6 * (k1.v[i] + 2 * k2.v[i] + 2 * k3.v[i] + k4.v[i]);
+    return r;
+}
+
+// One sample as an observer sees it (before the step that follows it): the true state, what the
+// law measured, the reference, the error and applied u the metrics use, the law's trace.
+template <class L>
+struct SampleView {
+    std::int64_t k;
+    double t;
+    typename L::D theta, omega, theta_meas, omega_meas, e, u;
+    RefSample r;
+    Packs<L, kMaxTrace> trace;
+};
 
 // Sees each sample of a rollout; the batched path passes this one, which does nothing.
 struct NoSampleObserver {
@@ -169,25 +138,100 @@ struct NoSampleObserver {
 template <class Observer>
 inline constexpr bool kObserves = !std::is_same_v<std::remove_cvref_t<Observer>, NoSampleObserver>;
 
-// zoh: the controller samples at t_k and holds u over [t_k, t_k + h) (docs/model.md §5.2). Rolls
-// out L::width lanes in lockstep until k = N or every lane has diverged. A lane that diverges is
-// recorded and parked on the initial state: its later values are never used, and parking keeps
-// NaN or huge angles out of the sine's slow path. `observe(k, t, θ, θ̇, r, control, z, φ̂)` sees
-// every sample, before the step that follows it.
-template <class L, ControllerKind K, class Observer = NoSampleObserver>
+template <class L, class Law, class Observer>
+PENDULUM_SIMD_INLINE void observe_sample(Observer& observe, std::int64_t k, double t,
+                                         typename L::D th, typename L::D om,
+                                         const Measurement<L>& m, const RefSample& r,
+                                         typename L::D e, typename L::D u,
+                                         const typename Law::template State<L>& x,
+                                         const typename Law::template Output<L>& out) {
+    if constexpr (kObserves<Observer>) {
+        SampleView<L> view{k, t, th, om, m.theta, m.omega, e, u, r, {}};
+        for (auto& v : view.trace.v) v = L::splat(0.0);
+        const auto trace = Law::template trace<L>(x, out);
+        for (int i = 0; i < trace.size; ++i) view.trace.v[i] = trace.v[i];
+        observe(view);
+    }
+}
+
+// The sensor between plant and law (zoh): θ̇ and θ delayed by `delay` samples through a ring of
+// the true states (2·delay·W doubles at `ring`, filled with the initial state, so samples before
+// k = delay see it), then θ quantised to q·nearbyint(θ/q). One call per sample, in k order.
+template <class L>
+class Sensor {
+  public:
+    using D = typename L::D;
+
+    Sensor(const RolloutSetup& setup, double* ring) : setup_(setup), ring_(ring) {
+        for (std::int64_t j = 0; j < setup.delay; ++j) {
+            L::store(L::splat(setup.theta0), slot_theta(j));
+            L::store(L::splat(setup.omega0), slot_omega(j));
+        }
+    }
+
+    template <bool NeedsSine>
+    PENDULUM_SIMD_INLINE Measurement<L> measure(D theta, D omega) {
+        D mt = theta, mo = omega;
+        if (setup_.delay > 0) {
+            mt = L::load(slot_theta(slot_));
+            mo = L::load(slot_omega(slot_));
+            L::store(theta, slot_theta(slot_));
+            L::store(omega, slot_omega(slot_));
+            if (++slot_ == setup_.delay) slot_ = 0;
+        }
+        if (setup_.quantization > 0) {
+            const double q = setup_.quantization;
+            mt = q * round_half_even<L>(mt / q);
+        }
+        if constexpr (NeedsSine)
+            return {mt, mo, sine<L>(mt)};
+        else
+            return {mt, mo, L::splat(0.0)};
+    }
+
+    // Lanes in `lanes` restart from the initial state (a diverged lane, parked).
+    void park(typename L::M lanes) {
+        const D theta0 = L::splat(setup_.theta0), omega0 = L::splat(setup_.omega0);
+        for (std::int64_t j = 0; j < setup_.delay; ++j) {
+            L::store(L::select(lanes, theta0, L::load(slot_theta(j))), slot_theta(j));
+            L::store(L::select(lanes, omega0, L::load(slot_omega(j))), slot_omega(j));
+        }
+    }
+
+  private:
+    double* slot_theta(std::int64_t j) const { return ring_ + 2 * L::width * j; }
+    double* slot_omega(std::int64_t j) const { return ring_ + 2 * L::width * j + L::width; }
+
+    const RolloutSetup& setup_;
+    double* ring_;
+    std::int64_t slot_ = 0;
+};
+
+// zoh (docs/model.md §5.2): the controller samples at t_k and holds u over [t_k, t_k + h); its
+// states advance after
+// the plant step. Rolls out L::width lanes in lockstep until k = N or every lane has diverged. A
+// lane that diverges is recorded and parked on the initial state: its later values are never
+// used, and parking keeps NaN or huge angles out of the sine's slow path. Sensed: the law sees
+// the sensor's output (`ring`: 2·delay·W doubles when setup.delay > 0), else the true state.
+// `observe(SampleView)` sees every sample, before the step that follows it.
+template <class L, class Law, bool Sensed, class Observer = NoSampleObserver>
 void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* out,
-                 Observer&& observe = {}) {
+                 double* ring = nullptr, Observer&& observe = {}) {
     using D = typename L::D;
     using M = typename L::M;
+    using State = typename Law::template State<L>;
     const LanePacks<L> p(lanes);
+    const auto kc = Law::template coefficients<L>(setup, p.gains);
     const double h = setup.h, h2 = h / 2, h6 = h / 6;
     const std::int64_t N = setup.steps;
-    const D theta0 = L::splat(setup.theta0), omega0 = L::splat(setup.omega0),
-            phihat0 = L::splat(setup.phihat0);
+    const D theta0 = L::splat(setup.theta0), omega0 = L::splat(setup.omega0);
+    const State x0 = Law::template initial<L>(setup);
     BasicMetricsAccumulator<L> metrics(setup.metrics);
-    D th = theta0, om = omega0, z = L::splat(0.0), ph = phihat0;
+    D th = theta0, om = omega0;
+    State x = x0;
     M diverged = L::none();
     for (int i = 0; i < L::width; ++i) out[i] = LaneOutcome{false, -1, {}};
+    [[maybe_unused]] Sensor<L> sensor(setup, Sensed ? ring : nullptr);
 
     for (std::int64_t k = 0;; ++k) {
         const double t = static_cast<double>(k) * h;
@@ -199,17 +243,20 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
             if (L::all(diverged)) break;
             th = L::select(diverged, theta0, th);
             om = L::select(diverged, omega0, om);
-            z = L::select(diverged, L::splat(0.0), z);
-            ph = L::select(diverged, phihat0, ph);
+            x = select_packs<L>(diverged, x0, x);
+            if constexpr (Sensed) sensor.park(diverged);
         }
         const RefSample r = reference_at(setup.reference, t);
         const D sin_th = sine<L>(th);
-        const ControlOutput<L> c = control_law<L, K>(setup, p, th, om, sin_th, r, z, ph);
-        metrics.add(k, t, th, r.th, c.e, c.u);
-        observe(k, t, th, om, r, c, z, ph);
+        Measurement<L> m{th, om, sin_th};
+        if constexpr (Sensed) m = sensor.template measure<kNeedsSine<Law>>(th, om);
+        const auto c = Law::template law<L>(setup, kc, x, m, r);
+        const D u = clip<L>(setup, c.u);
+        const D e = r.th - th;
+        metrics.add(k, t, th, r.th, e, u);
+        observe_sample<L, Law>(observe, k, t, th, om, m, r, e, u, x, c);
         if (k == N) break;
 
-        const D u = c.u;
         const double phi1 = disturbance_at(setup, t);
         const double phi2 = disturbance_at(setup, t + h2);
         const double phi4 = disturbance_at(setup, t + h);
@@ -226,10 +273,92 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
         const D k4w = plant_acceleration<L>(p, sine<L>(th4), om4, u, phi4);
         th = th + h6 * (k1t + 2 * k2t + 2 * k3t + k4t);
         om = om + h6 * (k1w + 2 * k2w + 2 * k3w + k4w);
-        // The controller states, where the law or an observer reads them.
-        if (K != ControllerKind::smc || kObserves<Observer>) z = z + h * sgn<L>(c.s);
-        if (K == ControllerKind::astsmc || kObserves<Observer>)
-            ph = ph - p.h_n_over_J * c.s;  // eq. 31, Euler at the controller's rate
+        x = Law::template zoh_update<L>(setup, kc, x, m, r, c, u);  // from sample k's values
+    }
+    for (int i = 0; i < L::width; ++i) {
+        out[i].diverged = L::lane(diverged, i);
+        if (!out[i].diverged) out[i].sums = metrics.sums(i);
+    }
+}
+
+// One evaluation of the augmented ODE (continuous mode) at time t and state (θ, θ̇, x): the law
+// from that state (the measurement is the true state), the clip, the plant's θ̈ and the law's
+// state derivatives.
+template <class L, class Law>
+struct Stage {
+    typename L::D omega_dot, u;
+    typename Law::template State<L> x_dot;
+    typename Law::template Output<L> out;
+    RefSample r;
+};
+
+template <class L, class Law>
+PENDULUM_SIMD_INLINE Stage<L, Law> continuous_stage(
+    const RolloutSetup& setup, const LanePacks<L>& p,
+    const typename Law::template Coefficients<L>& kc, double t, typename L::D th, typename L::D om,
+    const typename Law::template State<L>& x) {
+    const RefSample r = reference_at(setup.reference, t);
+    const Measurement<L> m{th, om, sine<L>(th)};
+    const auto c = Law::template law<L>(setup, kc, x, m, r);
+    const typename L::D u = clip<L>(setup, c.u);
+    const typename L::D acc =
+        plant_acceleration<L>(p, m.sin_theta, om, u, disturbance_at(setup, t));
+    return {acc, u, Law::template derivative<L>(setup, kc, x, m, r, c, u), c, r};
+}
+
+// continuous: classical RK4 on the augmented state (θ, θ̇, the law's states), the law evaluated
+// at every stage from that stage's state and time; the sample u_k of the metrics is u at
+// (x_k, t_k). Lockstep, divergence and parking as in zoh.
+template <class L, class Law, class Observer = NoSampleObserver>
+void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* out,
+                        Observer&& observe = {}) {
+    using D = typename L::D;
+    using M = typename L::M;
+    using State = typename Law::template State<L>;
+    const LanePacks<L> p(lanes);
+    const auto kc = Law::template coefficients<L>(setup, p.gains);
+    const double h = setup.h, h2 = h / 2, h6 = h / 6;
+    const std::int64_t N = setup.steps;
+    const D theta0 = L::splat(setup.theta0), omega0 = L::splat(setup.omega0);
+    const State x0 = Law::template initial<L>(setup);
+    BasicMetricsAccumulator<L> metrics(setup.metrics);
+    D th = theta0, om = omega0;
+    State x = x0;
+    M diverged = L::none();
+    for (int i = 0; i < L::width; ++i) out[i] = LaneOutcome{false, -1, {}};
+
+    for (std::int64_t k = 0;; ++k) {
+        const double t = static_cast<double>(k) * h;
+        const M left = L::mask_not(inside_finite_box<L>(th, om));
+        if (L::any(L::mask_and(left, L::mask_not(diverged)))) [[unlikely]] {
+            for (int i = 0; i < L::width; ++i)
+                if (L::lane(left, i) && !L::lane(diverged, i)) out[i].diverged_at = k;
+            diverged = L::mask_or(diverged, left);
+            if (L::all(diverged)) break;
+            th = L::select(diverged, theta0, th);
+            om = L::select(diverged, omega0, om);
+            x = select_packs<L>(diverged, x0, x);
+        }
+        const Stage<L, Law> k1 = continuous_stage<L, Law>(setup, p, kc, t, th, om, x);
+        const D e = k1.r.th - th;
+        metrics.add(k, t, th, k1.r.th, e, k1.u);
+        if constexpr (kObserves<Observer>)
+            observe_sample<L, Law>(observe, k, t, th, om, Measurement<L>{th, om, L::splat(0.0)},
+                                   k1.r, e, k1.u, x, k1.out);
+        if (k == N) break;
+
+        const D th2 = th + h2 * om, om2 = om + h2 * k1.omega_dot;
+        const Stage<L, Law> k2 =
+            continuous_stage<L, Law>(setup, p, kc, t + h2, th2, om2, advance<L>(x, h2, k1.x_dot));
+        const D th3 = th + h2 * om2, om3 = om + h2 * k2.omega_dot;
+        const Stage<L, Law> k3 =
+            continuous_stage<L, Law>(setup, p, kc, t + h2, th3, om3, advance<L>(x, h2, k2.x_dot));
+        const D th4 = th + h * om3, om4 = om + h * k3.omega_dot;
+        const Stage<L, Law> k4 =
+            continuous_stage<L, Law>(setup, p, kc, t + h, th4, om4, advance<L>(x, h, k3.x_dot));
+        th = th + h6 * (om + 2 * om2 + 2 * om3 + om4);
+        om = om + h6 * (k1.omega_dot + 2 * k2.omega_dot + 2 * k3.omega_dot + k4.omega_dot);
+        x = rk4_combine<L>(x, h6, k1.x_dot, k2.x_dot, k3.x_dot, k4.x_dot);
     }
     for (int i = 0; i < L::width; ++i) {
         out[i].diverged = L::lane(diverged, i);

@@ -1,6 +1,7 @@
 #include "core/rollout_setup.hpp"
 
 #include <numbers>
+#include <stdexcept>
 
 namespace pendulum {
 
@@ -25,6 +26,7 @@ RolloutProblem::RolloutProblem(const Scenario& sc, MetricMask wanted)
     RolloutSetup& s = setup_;
     s.h = sc.dt;
     s.steps = sc.steps;
+    s.continuous = sc.mode == SimulationMode::continuous;
     s.theta0 = sc.initial.theta;
     s.omega0 = sc.initial.omega;
     s.phihat0 = sc.initial.phihat;
@@ -51,6 +53,10 @@ RolloutProblem::RolloutProblem(const Scenario& sc, MetricMask wanted)
     s.mdg_over_J = nominal.m * nominal.d * nominal.g / nominal.J;
     s.J_over_km = nominal.J / nominal.km;
     s.J = nominal.J;
+    s.km = nominal.km;
+    s.quantization = sc.sensor.quantization;
+    s.delay = sc.sensor.delay;
+    s.sensed = s.quantization > 0 || s.delay > 0;
 
     std::optional<double> step_delta;
     if (sc.reference.kind == Reference::Kind::step)
@@ -58,15 +64,11 @@ RolloutProblem::RolloutProblem(const Scenario& sc, MetricMask wanted)
     s.metrics = metrics_setup(sc.dt, sc.horizon, step_delta, wanted);
 }
 
-LaneSpec lane_spec(const Scenario& sc, std::span<const double> gains,
-                   const PlantParams& simulated) {
-    const double J = sc.plant.J;  // the law's (nominal) J
+LaneSpec lane_spec(const Scenario&, std::span<const double> gains, const PlantParams& simulated) {
+    if (gains.size() > static_cast<std::size_t>(kMaxGains))
+        throw std::invalid_argument("lane_spec: more gains than any law takes");
     LaneSpec l{};
-    l.c = gains[0];
-    l.ka = gains[1];
-    l.kb = gains.size() > 2 ? gains[2] : 0.0;
-    l.n_over_J = gains.size() > 3 ? gains[3] / J : 0.0;
-    l.h_n_over_J = sc.dt * l.n_over_J;
+    for (std::size_t i = 0; i < gains.size(); ++i) l.gains[i] = gains[i];
     const PlantDynamics plant(simulated);
     l.km = plant.km;
     l.C = plant.C;

@@ -4,7 +4,7 @@
 #include <span>
 #include <vector>
 
-#include "core/rollout_kernel.hpp"
+#include "core/kernel_types.hpp"
 #include "core/scenario.hpp"
 #include "core/simulator.hpp"
 
@@ -28,8 +28,7 @@ class RolloutProblem {
     RolloutSetup setup_;
 };
 
-// One lane: the law's view of `gains` (with the nominal plant's J, docs/model.md §3.1) and the
-// plant that moves.
+// One lane: the gains (at most kMaxGains, the rest 0) and the plant that moves.
 LaneSpec lane_spec(const Scenario& scenario, std::span<const double> gains,
                    const PlantParams& simulated);
 

@@ -28,6 +28,16 @@ struct InitialState {
     double theta = 0, omega = 0, phihat = 0.01;
 };
 
+// The measurement the law sees (zoh mode only): θ and θ̇ of sample k − delay (the initial state
+// for k < delay), then θ quantised to quantization·nearbyint(θ/quantization) (ties to even);
+// θ̇ is never quantised. The plant, the metrics and the divergence test use the true state.
+// Both 0 (or no `sensor` key): the law sees the true state.
+struct SensorModel {
+    bool present = false;  // the scenario has a `sensor` key
+    double quantization = 0;
+    std::int64_t delay = 0;  // samples
+};
+
 enum class SimulationMode { zoh, continuous };
 enum class Aggregate { mean, max };
 
@@ -47,6 +57,7 @@ struct Scenario {
     std::int64_t steps = 0;  // N = floor(horizon/dt + 0.5)
     SimulationMode mode = SimulationMode::zoh;
     std::optional<double> u_max;
+    SensorModel sensor;
     std::vector<Disturbance> disturbances;
     std::vector<PlantFactors> plant_variants;
     Aggregate aggregate = Aggregate::mean;

@@ -1,5 +1,7 @@
 #include "core/simulator.hpp"
 
+#include <fmt/format.h>
+
 #include "core/rollout_kernel.hpp"
 #include "core/rollout_setup.hpp"
 
@@ -9,84 +11,36 @@ namespace {
 
 // The scalar pack: `rollout` is the one-lane instance of the kernel the batched path runs.
 using S = simd::Lanes<1>;
-using simd::ControlOutput;
-using simd::RefSample;
 
 // Appends each sample to a trajectory (simulate --trajectory).
 struct TrajectoryRecorder {
     const RolloutSetup& setup;
     std::vector<TrajectorySample>& out;
 
-    void operator()(std::int64_t, double t, double th, double om, const RefSample& r,
-                    const ControlOutput<S>& c, double z, double ph) const {
-        out.push_back({t, th, om, r.th, c.e, c.u, c.s, z, ph, simd::disturbance_at(setup, t)});
+    void operator()(const simd::SampleView<S>& v) const {
+        TrajectorySample x{
+            v.t,          v.theta,      v.omega, v.r.th, v.e, v.u, simd::disturbance_at(setup, v.t),
+            v.theta_meas, v.omega_meas, {}};
+        for (int i = 0; i < kMaxTrace; ++i) x.trace[i] = v.trace.v[i];
+        out.push_back(x);
     }
 };
 
-struct Derivative {
-    double th, om, z, ph;
-};
-
-// continuous: the controller inside the ODE; RK4 on (θ, θ̇, z, φ̂), u recomputed per stage.
-template <ControllerKind K>
-inline Derivative augmented_rhs(const RolloutSetup& setup, const simd::LanePacks<S>& p, double t,
-                                double th, double om, double z, double ph,
-                                ControlOutput<S>* control_out = nullptr) {
-    const RefSample r = simd::reference_at(setup.reference, t);
-    const double sin_th = simd::sine<S>(th);
-    const ControlOutput<S> c = simd::control_law<S, K>(setup, p, th, om, sin_th, r, z, ph);
-    if (control_out) *control_out = c;
-    return {om, simd::plant_acceleration<S>(p, sin_th, om, c.u, simd::disturbance_at(setup, t)),
-            simd::sgn<S>(c.s), -p.n_over_J * c.s};
-}
-
-template <ControllerKind K, class Observer>
-RolloutResult rollout_continuous(const RolloutSetup& setup, const LaneSpec& lane,
-                                 Observer&& observe) {
-    const simd::LanePacks<S> p(&lane);
-    const double h = setup.h, h2 = h / 2, h6 = h / 6;
-    const std::int64_t N = setup.steps;
-    simd::BasicMetricsAccumulator<S> metrics(setup.metrics);
-    double th = setup.theta0, om = setup.omega0, z = 0.0, ph = setup.phihat0;
-    for (std::int64_t k = 0;; ++k) {
-        const double t = static_cast<double>(k) * h;
-        if (!simd::inside_finite_box<S>(th, om)) return {true, k, {}};
-        ControlOutput<S> c{};
-        const Derivative k1 = augmented_rhs<K>(setup, p, t, th, om, z, ph, &c);
-        const RefSample r = simd::reference_at(setup.reference, t);  // k1's own sample, again
-        metrics.add(k, t, th, r.th, c.e, c.u);
-        observe(k, t, th, om, r, c, z, ph);
-        if (k == N) break;
-
-        const Derivative k2 = augmented_rhs<K>(setup, p, t + h2, th + h2 * k1.th, om + h2 * k1.om,
-                                               z + h2 * k1.z, ph + h2 * k1.ph);
-        const Derivative k3 = augmented_rhs<K>(setup, p, t + h2, th + h2 * k2.th, om + h2 * k2.om,
-                                               z + h2 * k2.z, ph + h2 * k2.ph);
-        const Derivative k4 = augmented_rhs<K>(setup, p, t + h, th + h * k3.th, om + h * k3.om,
-                                               z + h * k3.z, ph + h * k3.ph);
-        th = th + h6 * (k1.th + 2 * k2.th + 2 * k3.th + k4.th);
-        om = om + h6 * (k1.om + 2 * k2.om + 2 * k3.om + k4.om);
-        z = z + h6 * (k1.z + 2 * k2.z + 2 * k3.z + k4.z);
-        ph = ph + h6 * (k1.ph + 2 * k2.ph + 2 * k3.ph + k4.ph);
-    }
-    return {false, -1, finish_metrics(metrics.sums(0), setup.metrics)};
-}
-
-template <ControllerKind K, class Observer>
-RolloutResult rollout_mode(SimulationMode mode, const RolloutSetup& setup, const LaneSpec& lane,
-                           Observer&& observe) {
-    if (mode == SimulationMode::continuous) return rollout_continuous<K>(setup, lane, observe);
-    LaneOutcome outcome;
-    simd::rollout_zoh<S, K>(setup, &lane, &outcome, observe);
+template <class Observer>
+RolloutResult rollout_with(ControllerKind controller, const RolloutSetup& setup,
+                           const LaneSpec& lane, Observer&& observe) {
+    LaneOutcome outcome{true, 0, {}};
+    std::vector<double> ring;
+    if (setup.sensed && setup.delay > 0) ring.resize(static_cast<std::size_t>(2 * setup.delay));
+    simd::visit_law(controller, [&]<class Law>() {
+        if (setup.continuous)
+            simd::rollout_continuous<S, Law>(setup, &lane, &outcome, observe);
+        else if (setup.sensed)
+            simd::rollout_zoh<S, Law, true>(setup, &lane, &outcome, ring.data(), observe);
+        else
+            simd::rollout_zoh<S, Law, false>(setup, &lane, &outcome, nullptr, observe);
+    });
     return rollout_result(outcome, setup.metrics);
-}
-
-template <ControllerKind K>
-RolloutResult dispatch_observer(SimulationMode mode, const RolloutSetup& setup,
-                                const LaneSpec& lane, std::vector<TrajectorySample>* trajectory) {
-    if (trajectory)
-        return rollout_mode<K>(mode, setup, lane, TrajectoryRecorder{setup, *trajectory});
-    return rollout_mode<K>(mode, setup, lane, simd::NoSampleObserver{});
 }
 
 }  // namespace
@@ -94,23 +48,51 @@ RolloutResult dispatch_observer(SimulationMode mode, const RolloutSetup& setup,
 RolloutResult rollout(const Scenario& scenario, ControllerKind controller,
                       std::span<const double> gains, const PlantParams& simulated,
                       std::vector<TrajectorySample>* trajectory) {
+    controller_info(controller);  // throws for an unknown kind
     const RolloutProblem problem(scenario);
     const LaneSpec lane = lane_spec(scenario, gains, simulated);
-    if (trajectory) {
-        trajectory->clear();
-        trajectory->reserve(static_cast<std::size_t>(scenario.steps) + 1);
-    }
     const RolloutSetup& setup = problem.setup();
-    switch (controller) {
-        case ControllerKind::smc:
-            return dispatch_observer<ControllerKind::smc>(scenario.mode, setup, lane, trajectory);
-        case ControllerKind::stsmc:
-            return dispatch_observer<ControllerKind::stsmc>(scenario.mode, setup, lane, trajectory);
-        case ControllerKind::astsmc:
-            return dispatch_observer<ControllerKind::astsmc>(scenario.mode, setup, lane,
-                                                             trajectory);
+    if (!trajectory) return rollout_with(controller, setup, lane, simd::NoSampleObserver{});
+    trajectory->clear();
+    trajectory->reserve(static_cast<std::size_t>(scenario.steps) + 1);
+    return rollout_with(controller, setup, lane, TrajectoryRecorder{setup, *trajectory});
+}
+
+std::vector<std::string> trajectory_columns(ControllerKind controller, const Scenario& scenario) {
+    std::vector<std::string> c = {"t", "theta", "omega", "theta_ref", "error", "u"};
+    for (const auto& name : controller_info(controller).trace_names) c.push_back(name);
+    c.push_back("phi");
+    if (scenario.sensor.present) {
+        c.push_back("theta_meas");
+        c.push_back("omega_meas");
     }
-    return {true, 0, {}};
+    return c;
+}
+
+std::vector<double> trajectory_values(const TrajectorySample& p, ControllerKind controller,
+                                      const Scenario& scenario) {
+    std::vector<double> v = {p.t, p.theta, p.omega, p.theta_ref, p.error, p.u};
+    const std::size_t n = controller_info(controller).trace_names.size();
+    for (std::size_t i = 0; i < n; ++i) v.push_back(p.trace[i]);
+    v.push_back(p.phi);
+    if (scenario.sensor.present) {
+        v.push_back(p.theta_meas);
+        v.push_back(p.omega_meas);
+    }
+    return v;
+}
+
+std::string trajectory_csv(ControllerKind controller, const Scenario& scenario,
+                           const std::vector<TrajectorySample>& samples, int digits) {
+    std::string out = fmt::format("{}\n", fmt::join(trajectory_columns(controller, scenario), ","));
+    out.reserve(samples.size() * 20 * static_cast<std::size_t>(digits));
+    for (const auto& p : samples) {
+        const auto values = trajectory_values(p, controller, scenario);
+        for (std::size_t i = 0; i < values.size(); ++i)
+            out += fmt::format("{}{:.{}g}", i ? "," : "", values[i], digits);
+        out += '\n';
+    }
+    return out;
 }
 
 double weighted_cost(const Scenario& scenario, const Metrics& metrics) {

@@ -680,8 +680,13 @@ struct Tmp {
 
 TEST(CliBadInputExtreme, HugeGainsAreFlaggedNotFatal) {
     const Tmp t;
-    for (const auto& [controller, gains] : std::vector<std::pair<std::string, std::string>>{
-             {"smc", "1e6,1e6"}, {"stsmc", "1e6,1e6,1e6"}, {"astsmc", "1e6,1e6,1e6,1e6"}}) {
+    for (const auto& [controller, gains] :
+         std::vector<std::pair<std::string, std::string>>{{"smc", "1e6,1e6"},
+                                                          {"stsmc", "1e6,1e6,1e6"},
+                                                          {"astsmc", "1e6,1e6,1e6,1e6"},
+                                                          {"pid", "1e6,1e6,1e6"},
+                                                          {"backstepping", "1e6,1e6"},
+                                                          {"adrc", "1e6,1e6"}}) {
         SCOPED_TRACE(controller);
         for (const char* scen : {"paper-nominal", "hardware-robust"}) {
             SCOPED_TRACE(scen);

@@ -415,18 +415,17 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
     const Json j = parse_json(r.out);
     const Csv csv = read_csv(e2e::read_file(path));
 
-    const std::vector<std::string> prefix = {"t", "theta", "omega", "theta_ref", "error",
-                                             "u", "s",     "z",     "phihat"};
-    ASSERT_GE(csv.header.size(), prefix.size());
-    EXPECT_EQ(std::vector<std::string>(csv.header.begin(), csv.header.begin() + prefix.size()),
-              prefix);
+    // stsmc's own signals are s and z (it has no φ̂), then the true disturbance.
+    const std::vector<std::string> columns = {"t", "theta", "omega", "theta_ref", "error",
+                                              "u", "s",     "z",     "phi"};
+    EXPECT_EQ(csv.header, columns);
     ASSERT_EQ(csv.rows.size(), 5001u);  // N + 1 samples, N = 5 / 0.001
     for (const auto& row : csv.rows) ASSERT_EQ(row.size(), csv.header.size());
 
     const std::size_t T = column(csv, "t"), TH = column(csv, "theta"), OM = column(csv, "omega"),
                       REF = column(csv, "theta_ref"), E = column(csv, "error"),
                       U = column(csv, "u"), S = column(csv, "s"), Z = column(csv, "z"),
-                      PH = column(csv, "phihat");
+                      PHI = column(csv, "phi");
     const double h = 0.001;
     // t_k = k·h computed as a product, not accumulated (docs/model.md §2.3).
     for (std::size_t k = 0; k < csv.rows.size(); ++k)
@@ -446,7 +445,7 @@ TEST(CliSimulate, TrajectoryCsvMatchesHandComputation) {
     const double u0 = (J / km) * (k1 * std::sqrt(c * kPi4));
     EXPECT_DOUBLE_EQ(r0[U], u0);
     EXPECT_EQ(r0[Z], 0.0);
-    EXPECT_EQ(r0[PH], 0.01);
+    EXPECT_EQ(r0[PHI], 0.0);  // paper-nominal has no disturbance
 
     // Row 1 by hand: one classical RK4 step with u held at u0 and no disturbance, then the law.
     const double mdg = m * d * g;
@@ -496,7 +495,7 @@ TEST(CliSimulate, TrajectoryWithoutJsonAndOverwrite) {
         "simulate", {"--controller", "smc", "--gains", "9.9379,37.1658", "--trajectory", path});
     ASSERT_EQ(r.exit_code, 0) << describe(r);
     const std::string text = e2e::read_file(path);
-    EXPECT_EQ(text.rfind("t,theta,omega,theta_ref,error,u,s,z,phihat", 0), 0u);
+    EXPECT_EQ(text.rfind("t,theta,omega,theta_ref,error,u,s,phi\n", 0), 0u);  // smc: s only
     EXPECT_EQ(e2e::count_lines(text), 5002u);
     // No temporary file left beside it.
     std::size_t files = 0;
@@ -997,4 +996,66 @@ TEST(CliTuner, InteriorOptimumHasNoGainAtABound) {
                            "--max-evals", "300"});
     ASSERT_EQ(text.exit_code, 0) << describe(text);
     EXPECT_EQ(text.out.find("at bound") != std::string::npos, !j["at_bound"].empty()) << text.out;
+}
+
+// =============================================================================================
+// Every controller of the registry, through the programs
+
+TEST(CliControllers, ListControllersNamesEveryLawWithItsBox) {
+    for (const char* program : {"tuner", "simulate"}) {
+        const auto r = e2e::run(program, {"--list-controllers"});
+        ASSERT_EQ(r.exit_code, 0) << describe(r);
+        EXPECT_EQ(r.err, "");
+        for (const char* expected :
+             {"smc ", "stsmc ", "astsmc ", "pid ", "backstepping ", "adrc ", "kp in [0, 100]",
+              "ki in [0, 200]", "kd in [0, 20]", "c1 in [0.1, 20]", "c2 in [0.1, 50]",
+              "wc in [1, 60]", "wo in [5, 400]", "n in [0, 0.1]"})
+            EXPECT_NE(r.out.find(expected), std::string::npos)
+                << program << ": " << expected << "\n"
+                << r.out;
+    }
+}
+
+TEST(CliControllers, SimulateAndTuneTheNewLaws) {
+    const Tmp t;
+    const struct {
+        const char* name;
+        const char* gains;
+        std::size_t dimension;
+        std::vector<std::string> trace;
+    } laws[] = {{"pid", "65,183,8.3", 3, {"q"}},
+                {"backstepping", "10,20", 2, {"s"}},
+                {"adrc", "10,50", 2, {"z1", "z2", "z3"}}};
+    for (const auto& law : laws) {
+        SCOPED_TRACE(law.name);
+        const std::string traj = t.path(std::string(law.name) + ".csv");
+        const auto r = e2e::run("simulate", {"--controller", law.name, "--gains", law.gains,
+                                             "--json", "--trajectory", traj});
+        ASSERT_EQ(r.exit_code, 0) << describe(r);
+        const Json j = parse_json(r.out);
+        EXPECT_EQ(j["controller"], law.name);
+        EXPECT_EQ(j["diverged"], false);
+        EXPECT_LT(j["metrics"]["steady_state_error_deg"].get<double>(), 0.1) << r.out;
+        const Csv csv = read_csv(e2e::read_file(traj));
+        std::vector<std::string> header = {"t", "theta", "omega", "theta_ref", "error", "u"};
+        header.insert(header.end(), law.trace.begin(), law.trace.end());
+        header.push_back("phi");
+        EXPECT_EQ(csv.header, header);
+
+        const auto tuned = e2e::run("tuner", {"--controller", law.name, "--algo", "pso:clerc",
+                                              "--max-evals", "60", "--json", "--threads", "1"});
+        ASSERT_EQ(tuned.exit_code, 0) << describe(tuned);
+        const Json tj = parse_json(tuned.out);
+        EXPECT_EQ(tj["controller"], law.name);
+        EXPECT_EQ(tj["evaluations"], 60);
+        EXPECT_EQ(tj["gain_names"].size(), law.dimension);
+        EXPECT_EQ(tj["best_gains"].size(), law.dimension);
+    }
+    // A wrong gain count names the law's own gains.
+    expect_usage_error(e2e::run("simulate", {"--controller", "adrc", "--gains", "1,2,3"}),
+                       {"--gains", "adrc takes 2 gains (wc,wo)"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "pid", "--bounds", "c=1:2"}),
+                       {"--bounds", "c"});
+    expect_usage_error(e2e::run("simulate", {"--controller", "lqr", "--gains", "1"}),
+                       {"--controller", "lqr", "pid", "backstepping", "adrc"});
 }

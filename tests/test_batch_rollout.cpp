@@ -22,8 +22,13 @@ using namespace pendulum;
 namespace {
 
 const char* const kScenarios[] = {"paper-nominal", "paper-load", "tracking", "hardware-robust"};
-constexpr ControllerKind kControllers[] = {ControllerKind::smc, ControllerKind::stsmc,
-                                           ControllerKind::astsmc};
+// Every law of the registry.
+std::vector<ControllerKind> all_kinds() {
+    std::vector<ControllerKind> k;
+    for (const auto& c : all_controllers()) k.push_back(c.kind);
+    return k;
+}
+const std::vector<ControllerKind> kControllers = all_kinds();
 
 Scenario load(const std::string& name) {
     return load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/" + name + ".json");
@@ -179,11 +184,11 @@ TEST(BatchSine, EveryPackWidthGivesTheScalarBits) {
     }
 }
 
-TEST(BatchRollout, MatchesScalarBitForBitAtThePaperGains) {
+TEST(BatchRollout, MatchesScalarBitForBitAtTheExampleGains) {
     for (const char* name : kScenarios)
         for (ControllerKind kind : kControllers)
-            expect_batch_matches_scalar(load(name), kind, controller_info(kind).paper_gains,
-                                        "paper gains");
+            expect_batch_matches_scalar(load(name), kind, controller_info(kind).example_gains,
+                                        "example gains");
 }
 
 // Under AddressSanitizer every 32- and 64-byte vector load and store becomes a library call, and
@@ -211,8 +216,8 @@ TEST(BatchRollout, DivergingLanesLeaveTheOthersAsTheyWouldBeAlone) {
     // Alternate gains that diverge at once (negative gains push the pendulum away) with healthy
     // ones; each lane must give what it gives alone, in a batch of its own copies.
     const Scenario s = load("paper-nominal");
-    const ControllerKind kind = ControllerKind::astsmc;
-    const std::vector<double> healthy = controller_info(kind).paper_gains;
+    const ControllerKind kind = controller_kind("astsmc");
+    const std::vector<double> healthy = controller_info(kind).paper_gains;  // Table 3
     const std::vector<double> wild{-20, -50, -50, 0.1};
     std::vector<double> gains;
     for (int i = 0; i < 13; ++i) {
@@ -250,39 +255,39 @@ TEST(BatchRollout, AnAllDivergedBatchStopsAndReportsEachLane) {
     const auto jobs = jobs_for(wild, 3, plants);
     for (SimdTarget target : available_simd_targets()) {
         std::vector<RolloutResult> batched(jobs.size());
-        rollout_batch(s, ControllerKind::stsmc, jobs, batched, target);
+        rollout_batch(s, controller_kind("stsmc"), jobs, batched, target);
         for (std::size_t i = 0; i < jobs.size(); ++i) {
             EXPECT_TRUE(batched[i].diverged);
-            EXPECT_EQ(
-                difference(batched[i], rollout(s, ControllerKind::stsmc, jobs[i].gains, s.plant)),
-                "");
+            EXPECT_EQ(difference(batched[i],
+                                 rollout(s, controller_kind("stsmc"), jobs[i].gains, s.plant)),
+                      "");
         }
     }
 }
 
 TEST(BatchRollout, AJobsResultDoesNotDependOnItsPositionInTheBatch) {
     const Scenario s = load("hardware-robust");
-    const auto gains = random_gains(ControllerKind::stsmc, 3, 11);
+    const auto gains = random_gains(controller_kind("stsmc"), 3, 11);
     const auto plants = simulated_plants(s);
     auto jobs = jobs_for(gains, 3, plants);  // 24 jobs
     std::vector<RolloutResult> in_order(jobs.size()), reversed(jobs.size());
-    rollout_batch(s, ControllerKind::stsmc, jobs, in_order);
+    rollout_batch(s, controller_kind("stsmc"), jobs, in_order);
     std::reverse(jobs.begin(), jobs.end());
-    rollout_batch(s, ControllerKind::stsmc, std::span(jobs).subspan(1),
+    rollout_batch(s, controller_kind("stsmc"), std::span(jobs).subspan(1),
                   std::span(reversed).subspan(1));
-    rollout_batch(s, ControllerKind::stsmc, std::span(jobs).first(1), std::span(reversed).first(1));
+    rollout_batch(s, controller_kind("stsmc"), std::span(jobs).first(1),
+                  std::span(reversed).first(1));
     for (std::size_t i = 0; i < jobs.size(); ++i)
         EXPECT_EQ(difference(in_order[i], reversed[jobs.size() - 1 - i]), "") << i;
 }
 
-TEST(BatchRollout, RejectsContinuousMode) {
-    Scenario s = load("paper-nominal");
-    s.mode = SimulationMode::continuous;
-    const std::vector<double> g = controller_info(ControllerKind::smc).paper_gains;
+TEST(BatchRollout, RejectsAnUnknownController) {
+    const Scenario s = load("paper-nominal");
+    const std::vector<double> g{1.0, 1.0};
     const RolloutJob job{g, &s.plant};
     std::vector<RolloutResult> r(1);
-    EXPECT_THROW(rollout_batch(s, ControllerKind::smc, std::span(&job, 1), r),
-                 std::invalid_argument);
+    const auto unknown = ControllerKind{static_cast<std::uint8_t>(all_controllers().size())};
+    EXPECT_THROW(rollout_batch(s, unknown, std::span(&job, 1), r), std::invalid_argument);
 }
 
 TEST(BatchCostEngine, BitIdenticalToTheScalarScenarioCostForAnyThreadCount) {

@@ -29,10 +29,10 @@ std::vector<double> random_gains(ControllerKind kind, std::size_t count, unsigne
 
 TEST(CostEngine, BitIdenticalForOneAndTwoThreads) {
     for (const char* name : {"paper-nominal", "hardware-robust"}) {
-        const auto gains = random_gains(ControllerKind::astsmc, 12, 7);
+        const auto gains = random_gains(controller_kind("astsmc"), 12, 7);
         std::vector<double> c1(12), c2(12);
-        CostEngine e1(load(name), ControllerKind::astsmc, 1),
-            e2(load(name), ControllerKind::astsmc, 2);
+        CostEngine e1(load(name), controller_kind("astsmc"), 1),
+            e2(load(name), controller_kind("astsmc"), 2);
         e1.evaluate(gains, c1);
         e2.evaluate(gains, c2);
         EXPECT_EQ(std::memcmp(c1.data(), c2.data(), sizeof(double) * 12), 0) << name;
@@ -41,8 +41,8 @@ TEST(CostEngine, BitIdenticalForOneAndTwoThreads) {
 
 TEST(CostEngine, MatchesTheSerialScenarioEvaluation) {
     const Scenario s = load("hardware-robust");
-    const auto gains = random_gains(ControllerKind::stsmc, 4, 3);
-    CostEngine engine(s, ControllerKind::stsmc, 2);
+    const auto gains = random_gains(controller_kind("stsmc"), 4, 3);
+    CostEngine engine(s, controller_kind("stsmc"), 2);
     std::vector<double> costs(4);
     engine.evaluate(gains, costs);
     for (std::size_t i = 0; i < 4; ++i) {
@@ -51,7 +51,7 @@ TEST(CostEngine, MatchesTheSerialScenarioEvaluation) {
         double sum = 0;
         bool diverged = false;
         for (const auto& p : simulated_plants(s)) {
-            const auto r = rollout(s, ControllerKind::stsmc, g, p);
+            const auto r = rollout(s, controller_kind("stsmc"), g, p);
             diverged = diverged || r.diverged;
             sum += r.metrics.itae + 0.001 * r.metrics.chattering;
         }
@@ -67,10 +67,10 @@ TEST(CostEngine, MaxAggregateTakesTheWorstVariant) {
     Scenario s = load("hardware-robust");
     s.aggregate = Aggregate::max;
     const std::vector<double> g{6.8089, 4.9999, 3.7992};
-    CostEngine engine(s, ControllerKind::stsmc, 2);
+    CostEngine engine(s, controller_kind("stsmc"), 2);
     double worst = 0;
     for (const auto& p : simulated_plants(s)) {
-        const auto r = rollout(s, ControllerKind::stsmc, g, p);
+        const auto r = rollout(s, controller_kind("stsmc"), g, p);
         ASSERT_FALSE(r.diverged);
         worst = std::max(worst, r.metrics.itae + 0.001 * r.metrics.chattering);
     }
@@ -78,7 +78,7 @@ TEST(CostEngine, MaxAggregateTakesTheWorstVariant) {
 }
 
 TEST(CostEngine, DivergedAndNonFiniteGainsArePenalised) {
-    CostEngine engine(load("paper-nominal"), ControllerKind::stsmc, 2);
+    CostEngine engine(load("paper-nominal"), controller_kind("stsmc"), 2);
     const std::vector<double> gains{-20, -50, -50, 1, std::nan(""), 1, 6.8089, 4.9999, 3.7992};
     std::vector<double> costs(3);
     engine.evaluate(gains, costs);
@@ -91,7 +91,7 @@ TEST(CostEngine, DivergedAndNonFiniteGainsArePenalised) {
 }
 
 TEST(CostEngine, RejectsAMisshapenBatch) {
-    CostEngine engine(load("paper-nominal"), ControllerKind::stsmc, 1);
+    CostEngine engine(load("paper-nominal"), controller_kind("stsmc"), 1);
     const std::vector<double> gains{1, 2, 3, 4};
     std::vector<double> costs(1);
     EXPECT_THROW(engine.evaluate(gains, costs), std::invalid_argument);

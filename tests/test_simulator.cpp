@@ -2,8 +2,10 @@
 // reaching laws, the sign of the adaptive law (docs/model.md §1-6).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "core/plant.hpp"
 #include "core/simulator.hpp"
@@ -35,10 +37,18 @@ std::vector<TrajectorySample> uncontrolled(double dt, SimulationMode mode) {
     const PlantParams plant = apply_factors(s.plant, f);
     std::vector<TrajectorySample> traj;
     const std::vector<double> gains{1.0, 1.0};
-    const RolloutResult r = rollout(s, ControllerKind::smc, gains, plant, &traj);
+    const RolloutResult r = rollout(s, controller_kind("smc"), gains, plant, &traj);
     EXPECT_FALSE(r.diverged);
     EXPECT_EQ(traj.size(), static_cast<std::size_t>(s.steps + 1));
     return traj;
+}
+
+// The law's signal `name` of a trajectory sample (controller_info(kind).trace_names).
+double signal(const TrajectorySample& x, ControllerKind kind, const std::string& name) {
+    const auto& names = controller_info(kind).trace_names;
+    const auto i = std::find(names.begin(), names.end(), name) - names.begin();
+    EXPECT_LT(static_cast<std::size_t>(i), names.size()) << name;
+    return x.trace[i];
 }
 
 double uncontrolled_final_angle(double dt, SimulationMode mode) {
@@ -92,7 +102,7 @@ TEST(Simulator, ClosedLoopHoldsAnEquilibriumItStartsIn) {
     s.initial.theta = theta_star;
     std::vector<TrajectorySample> traj;
     const std::vector<double> gains{5.0, 0.5, 0.5};
-    rollout(s, ControllerKind::stsmc, gains, s.plant, &traj);
+    rollout(s, controller_kind("stsmc"), gains, s.plant, &traj);
     const PlantParams p;
     const double u_star = p.m * p.g * p.d * std::sin(theta_star) / p.km;
     EXPECT_NEAR(traj.front().u, u_star, 1e-12);
@@ -110,20 +120,21 @@ TEST(Simulator, SmcReachesTheSurfaceAtTheAnalyticTime) {
     s.mode = SimulationMode::continuous;
     std::vector<TrajectorySample> traj;
     const std::vector<double> gains{c, k};
-    rollout(s, ControllerKind::smc, gains, s.plant, &traj);
+    rollout(s, controller_kind("smc"), gains, s.plant, &traj);
     const double s0 = c * R;
-    EXPECT_NEAR(traj.front().s, s0, 1e-12);
+    const ControllerKind smc = controller_kind("smc");
+    EXPECT_NEAR(signal(traj.front(), smc, "s"), s0, 1e-12);
     // RK4's stages straddle s = 0 near the end, so look for the first sample within k·h/2.
     double t_reach = -1;
     for (const auto& x : traj) {
-        if (x.s <= 0.5 * k * 0.001) {
+        if (signal(x, smc, "s") <= 0.5 * k * 0.001) {
             t_reach = x.t;
             break;
         }
     }
     EXPECT_NEAR(t_reach, s0 / k, 2 * 0.001);
     // and s decreases at rate k before that
-    EXPECT_NEAR(traj[100].s, s0 - k * 0.1, 1e-9);
+    EXPECT_NEAR(signal(traj[100], smc, "s"), s0 - k * 0.1, 1e-9);
 }
 
 TEST(Simulator, EveryLawDrivesTheSlidingVariableIntoASmallBand) {
@@ -134,20 +145,20 @@ TEST(Simulator, EveryLawDrivesTheSlidingVariableIntoASmallBand) {
         double band;
     };
     // band: SMC in zoh chatters with amplitude ≈ k·h; the super-twisting laws far less.
-    const Case cases[] = {{ControllerKind::smc, {9.9379, 37.1658}, 2 * 37.1658 * 0.001},
-                          {ControllerKind::stsmc, {6.8089, 4.9999, 3.7992}, 1e-3},
-                          {ControllerKind::astsmc, {18.0941, 47.4657, 17.1689, 0.0009}, 1e-2}};
+    const Case cases[] = {{controller_kind("smc"), {9.9379, 37.1658}, 2 * 37.1658 * 0.001},
+                          {controller_kind("stsmc"), {6.8089, 4.9999, 3.7992}, 1e-3},
+                          {controller_kind("astsmc"), {18.0941, 47.4657, 17.1689, 0.0009}, 1e-2}};
     for (const auto& cs : cases) {
         for (SimulationMode mode : {SimulationMode::zoh, SimulationMode::continuous}) {
             Scenario s = base_scenario(5.0, 0.001, R);
             s.mode = mode;
             std::vector<TrajectorySample> traj;
             rollout(s, cs.kind, cs.gains, s.plant, &traj);
-            ASSERT_GT(std::abs(traj.front().s), 10 * cs.band);
+            ASSERT_GT(std::abs(signal(traj.front(), cs.kind, "s")), 10 * cs.band);
             // the last time |s| was outside the band
             double last_out = -1;
             for (const auto& x : traj)
-                if (std::abs(x.s) > cs.band) last_out = x.t;
+                if (std::abs(signal(x, cs.kind, "s")) > cs.band) last_out = x.t;
             EXPECT_GE(last_out, 0.0);
             EXPECT_LT(last_out, 2.5) << controller_name(cs.kind) << " " << mode_name(mode);
             EXPECT_NEAR(traj.back().theta, R, 1e-2);
@@ -168,8 +179,8 @@ TEST(Simulator, AdaptiveEstimateMovesTowardAConstantLoad) {
         s.disturbances.push_back(d);
         std::vector<TrajectorySample> traj;
         const std::vector<double> gains{5.0, 2.0, 1.0, 0.05};
-        rollout(s, ControllerKind::astsmc, gains, s.plant, &traj);
-        const double end = traj.back().phihat;
+        rollout(s, controller_kind("astsmc"), gains, s.plant, &traj);
+        const double end = signal(traj.back(), controller_kind("astsmc"), "phihat");
         EXPECT_GT(end * load, 0.0) << "φ̂ moved the wrong way for load " << load;
         EXPECT_LT(std::abs(end - load), std::abs(0.0 - load)) << "no closer to the load";
         EXPECT_NEAR(traj.back().phi, load, 0.0);
@@ -183,7 +194,7 @@ TEST(Simulator, SaturationClipsEveryAppliedSample) {
         s.mode = mode;
         std::vector<TrajectorySample> traj;
         const std::vector<double> gains{9.9379, 37.1658};
-        const auto r = rollout(s, ControllerKind::smc, gains, s.plant, &traj);
+        const auto r = rollout(s, controller_kind("smc"), gains, s.plant, &traj);
         double peak = 0;
         for (const auto& x : traj) peak = std::max(peak, std::abs(x.u));
         EXPECT_EQ(peak, 1.5);
@@ -195,19 +206,19 @@ TEST(Simulator, DivergenceIsDetectedNotCrashed) {
     Scenario s = base_scenario(5.0, 0.001, std::numbers::pi / 4);
     // Positive feedback: negative gains make s grow without bound.
     const std::vector<double> bad{-20.0, -50.0, -50.0};
-    const auto r = rollout(s, ControllerKind::stsmc, bad, s.plant);
+    const auto r = rollout(s, controller_kind("stsmc"), bad, s.plant);
     EXPECT_TRUE(r.diverged);
     EXPECT_GT(r.diverged_at, 0);
     // A state already outside the box diverges at sample 0.
     s.initial.theta = 2000;
     const std::vector<double> good{6.8089, 4.9999, 3.7992};
-    const auto r0 = rollout(s, ControllerKind::stsmc, good, s.plant);
+    const auto r0 = rollout(s, controller_kind("stsmc"), good, s.plant);
     EXPECT_TRUE(r0.diverged);
     EXPECT_EQ(r0.diverged_at, 0);
     // Extreme gains: either a finite result or a flagged divergence, never a crash.
     s.initial.theta = 0;
     const std::vector<double> huge{1e6, 1e6, 1e6};
-    const auto rh = rollout(s, ControllerKind::stsmc, huge, s.plant);
+    const auto rh = rollout(s, controller_kind("stsmc"), huge, s.plant);
     if (!rh.diverged) {
         EXPECT_TRUE(std::isfinite(rh.metrics.itae));
     }
@@ -221,7 +232,7 @@ TEST(Simulator, SineReferenceIsTrackedAndHasNoStepMetrics) {
     s.reference.frequency = 0.5;
     std::vector<TrajectorySample> traj;
     const std::vector<double> gains{6.8089, 4.9999, 3.7992};
-    const auto r = rollout(s, ControllerKind::stsmc, gains, s.plant, &traj);
+    const auto r = rollout(s, controller_kind("stsmc"), gains, s.plant, &traj);
     ASSERT_FALSE(r.diverged);
     EXPECT_FALSE(r.metrics.settling_time.has_value());
     EXPECT_FALSE(r.metrics.overshoot_pct.has_value());

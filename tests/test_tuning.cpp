@@ -24,10 +24,10 @@ TuneRequest request(const std::string& scenario, ControllerKind kind, const std:
 }  // namespace
 
 TEST(Tuning, PaperPsoBeatsThePapersOwnGainsOnPaperNominal) {
-    const TuneRequest r = request("paper-nominal", ControllerKind::stsmc, "pso:paper", 0);
+    const TuneRequest r = request("paper-nominal", controller_kind("stsmc"), "pso:paper", 0);
     const TuneOutcome out = run_tuning(r, {}, nullptr, false);
-    const auto paper = evaluate_scenario(r.scenario, ControllerKind::stsmc,
-                                         controller_info(ControllerKind::stsmc).paper_gains);
+    const auto paper = evaluate_scenario(r.scenario, controller_kind("stsmc"),
+                                         controller_info(controller_kind("stsmc")).paper_gains);
     ASSERT_TRUE(paper.cost.has_value());
     EXPECT_EQ(out.result.evaluations, 3000u);
     EXPECT_LE(out.result.best_cost, *paper.cost);
@@ -37,8 +37,8 @@ TEST(Tuning, PaperPsoBeatsThePapersOwnGainsOnPaperNominal) {
 }
 
 TEST(Tuning, SameSeedSameHistoryForOneAndTwoThreads) {
-    TuneRequest r1 = request("hardware-robust", ControllerKind::astsmc, "pso:clerc", 1);
-    TuneRequest r2 = request("hardware-robust", ControllerKind::astsmc, "pso:clerc", 2);
+    TuneRequest r1 = request("hardware-robust", controller_kind("astsmc"), "pso:clerc", 1);
+    TuneRequest r2 = request("hardware-robust", controller_kind("astsmc"), "pso:clerc", 2);
     r1.budget.max_evals = r2.budget.max_evals = 300;
     r1.seed = r2.seed = 42;
     const auto a = run_tuning(r1, {}, nullptr, false).result;
@@ -57,10 +57,10 @@ TEST(Tuning, SameSeedSameHistoryForOneAndTwoThreads) {
 
 TEST(Tuning, BoundsFlagOverridesPartOfTheBox) {
     std::vector<double> lo, hi;
-    apply_bounds_flag("--bounds", "k1=1:10,c=2:3", ControllerKind::stsmc, lo, hi);
+    apply_bounds_flag("--bounds", "k1=1:10,c=2:3", controller_kind("stsmc"), lo, hi);
     EXPECT_EQ(lo, (std::vector<double>{2, 1, 0.1}));
     EXPECT_EQ(hi, (std::vector<double>{3, 10, 50}));
-    TuneRequest r = request("paper-nominal", ControllerKind::stsmc, "pso:paper", 0);
+    TuneRequest r = request("paper-nominal", controller_kind("stsmc"), "pso:paper", 0);
     r.lower = lo;
     r.upper = hi;
     r.budget.max_evals = 120;
@@ -74,9 +74,9 @@ TEST(Tuning, BoundsFlagOverridesPartOfTheBox) {
 
 TEST(Tuning, BoundsObjectFormMovesTheSameGainsAsTheTextForm) {
     std::vector<double> lo_text, hi_text, lo_json, hi_json;
-    apply_bounds_flag("--bounds", "k1=1:10,c=2:3", ControllerKind::stsmc, lo_text, hi_text);
+    apply_bounds_flag("--bounds", "k1=1:10,c=2:3", controller_kind("stsmc"), lo_text, hi_text);
     apply_bounds_json(nlohmann::ordered_json::parse(R"({"k1": [1, 10], "c": [2, 3]})"), "s.json",
-                      "problems[0].bounds", ControllerKind::stsmc, lo_json, hi_json);
+                      "problems[0].bounds", controller_kind("stsmc"), lo_json, hi_json);
     EXPECT_EQ(lo_json, (std::vector<double>{2, 1, 0.1}));  // k2 keeps the default box
     EXPECT_EQ(hi_json, (std::vector<double>{3, 10, 50}));
     EXPECT_EQ(lo_json, lo_text);
@@ -87,7 +87,7 @@ TEST(Tuning, BoundsObjectFormMovesTheSameGainsAsTheTextForm) {
         std::vector<double> lo, hi;
         try {
             apply_bounds_json(nlohmann::ordered_json::parse(text), "s.json", "bounds",
-                              ControllerKind::stsmc, lo, hi);
+                              controller_kind("stsmc"), lo, hi);
         } catch (const InputError& e) {
             return e.what();
         }
@@ -104,7 +104,7 @@ TEST(Tuning, BoundsObjectFormMovesTheSameGainsAsTheTextForm) {
     EXPECT_EQ(json_error(R"("k1=1:2")"),
               "s.json: bounds: must be an object {\"GAIN\": [lower, upper], ...}");
     std::vector<double> lo, hi;
-    EXPECT_THROW(apply_bounds_flag("--bounds", "k1=5:1", ControllerKind::stsmc, lo, hi),
+    EXPECT_THROW(apply_bounds_flag("--bounds", "k1=5:1", controller_kind("stsmc"), lo, hi),
                  UsageError);
 }
 
@@ -114,14 +114,14 @@ TEST(Tuning, SensitivityFlagsTheChaoticRidge) {
     // STSMC's paper gains do not.
     const Scenario s =
         load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
-    const auto st = cost_sensitivity(s, ControllerKind::stsmc,
-                                     controller_info(ControllerKind::stsmc).paper_gains);
+    const auto st = cost_sensitivity(s, controller_kind("stsmc"),
+                                     controller_info(controller_kind("stsmc")).paper_gains);
     ASSERT_TRUE(st.has_value());
     EXPECT_LT(st->gain_nudge_rel, 1e-6);
     ASSERT_TRUE(st->half_dt_rel.has_value());
     EXPECT_LT(*st->half_dt_rel, 0.05);
-    const auto ast = cost_sensitivity(s, ControllerKind::astsmc,
-                                      controller_info(ControllerKind::astsmc).paper_gains);
+    const auto ast = cost_sensitivity(s, controller_kind("astsmc"),
+                                      controller_info(controller_kind("astsmc")).paper_gains);
     ASSERT_TRUE(ast.has_value());
     EXPECT_GT(ast->gain_nudge_rel, 1e-9);
 }
@@ -131,8 +131,8 @@ TEST(Tuning, ACancelledSensitivityCheckGivesNoAnswer) {
     const Scenario s =
         load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
     std::atomic<bool> cancel{true};
-    EXPECT_FALSE(cost_sensitivity(s, ControllerKind::stsmc,
-                                  controller_info(ControllerKind::stsmc).paper_gains, &cancel)
+    EXPECT_FALSE(cost_sensitivity(s, controller_kind("stsmc"),
+                                  controller_info(controller_kind("stsmc")).paper_gains, &cancel)
                      .has_value());
 }
 
@@ -143,7 +143,7 @@ TEST(Tuning, ACancelStopsABatchBetweenRolloutsAndCountsNoneOfIt) {
     Scenario s =
         load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
     TuneRequest req;
-    req.controller = ControllerKind::stsmc;
+    req.controller = controller_kind("stsmc");
     req.scenario = s;
     req.threads = 1;
     req.budget.max_evals = 300;
@@ -161,10 +161,10 @@ TEST(Tuning, ACancelStopsABatchBetweenRolloutsAndCountsNoneOfIt) {
 TEST(Tuning, AnEngineWithItsCancelSetThrowsBatchCancelled) {
     const Scenario s =
         load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
-    CostEngine engine(s, ControllerKind::stsmc, 1);
+    CostEngine engine(s, controller_kind("stsmc"), 1);
     std::atomic<bool> cancel{true};
     engine.set_cancel(&cancel);
-    const auto g = controller_info(ControllerKind::stsmc).paper_gains;
+    const auto g = controller_info(controller_kind("stsmc")).paper_gains;
     double cost = 0;
     EXPECT_THROW(engine.evaluate(g, std::span(&cost, 1)), BatchCancelled);
     cancel = false;
@@ -174,7 +174,7 @@ TEST(Tuning, AnEngineWithItsCancelSetThrowsBatchCancelled) {
 
 TEST(Tuning, BoundsWithAnInfiniteWidthAreRefused) {
     std::vector<double> lo, hi;
-    EXPECT_THROW(apply_bounds_flag("--bounds", "c=-1e308:1e308", ControllerKind::stsmc, lo, hi),
+    EXPECT_THROW(apply_bounds_flag("--bounds", "c=-1e308:1e308", controller_kind("stsmc"), lo, hi),
                  UsageError);
-    EXPECT_NO_THROW(apply_bounds_flag("--bounds", "c=-1e307:1e307", ControllerKind::stsmc, lo, hi));
+    EXPECT_NO_THROW(apply_bounds_flag("--bounds", "c=-1e307:1e307", controller_kind("stsmc"), lo, hi));
 }

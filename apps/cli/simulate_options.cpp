@@ -8,7 +8,8 @@ void add_simulate_options(CLI::App& app, SimulateOptions& o) {
     if (o.scenario_path.empty()) o.scenario_path = "paper-nominal";
     // Required, but checked after parsing: CLI11 checks requirements before unknown flags, and a
     // typo (--controler) deserves its own message.
-    app.add_option("--controller", o.controller, "smc, stsmc or astsmc (required)");
+    app.add_option("--controller", o.controller,
+                   controller_names_text() + " (required; see --list-controllers)");
     app.add_option(
         "--gains", o.gains,
         "comma-separated gains in docs/model.md §3.8 order, e.g. 6.8089,4.9999,3.7992 (required)");
@@ -17,15 +18,17 @@ void add_simulate_options(CLI::App& app, SimulateOptions& o) {
         ->capture_default_str();
     app.add_flag("--json", o.json, "print one JSON object (docs/cli.md §2)");
     app.add_option("--trajectory", o.trajectory_path,
-                   "write the nominal plant's trajectory as CSV "
-                   "(t,theta,omega,theta_ref,error,u,s,z,phihat,phi)");
+                   "write the nominal plant's trajectory as CSV (t,theta,omega,theta_ref,error,u, "
+                   "the controller's own signals, phi; theta_meas,omega_meas with a sensor)");
+    app.add_flag("--list-controllers", o.list_controllers,
+                 "list the controllers, their gains and default boxes, and exit");
     add_log_level(app, o.log_level);
     reject_empty_values(app);
 }
 
 SimulateInputs parse_simulate_flags(const CLI::App& app, const SimulateOptions& o) {
     if (o.controller.empty())
-        throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
+        throw UsageError("--controller", "is required (" + controller_names_text() + ")");
     if (o.gains.empty())
         throw UsageError("--gains", "is required, e.g. --gains 6.8089,4.9999,3.7992");
     if (app.count("--trajectory") && o.trajectory_path.empty())

@@ -8,7 +8,8 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
     TuneFlags& t = o.tune;
     if (t.scenario_path.empty()) t.scenario_path = "paper-nominal";
     app.add_option("--algo", t.algo, "optimiser name; see --list-algos")->capture_default_str();
-    app.add_option("--controller", t.controller, "smc, stsmc or astsmc (required)");
+    app.add_option("--controller", t.controller,
+                   controller_names_text() + " (required; see --list-controllers)");
     app.add_option("--scenario", t.scenario_path,
                    "a shipped scenario's name (e.g. hardware-robust) or a scenario JSON file")
         ->capture_default_str();
@@ -33,6 +34,8 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
                    "write the convergence history (CSV, or JSON for *.json)");
     app.add_flag("--json", o.json, "print one JSON object (docs/cli.md §3)");
     app.add_flag("--list-algos", o.list_algos, "list the optimiser names and exit");
+    app.add_flag("--list-controllers", o.list_controllers,
+                 "list the controllers, their gains and default boxes, and exit");
     add_log_level(app, o.log_level);
     app.add_option("--ioh", o.ioh_dir,
                    "also write the run in IOHprofiler's format into this folder (for IOHanalyzer)");

@@ -287,6 +287,38 @@ nlohmann::ordered_json metrics_json(const Metrics& m) {
     return j;
 }
 
+std::string controllers_listing() {
+    std::string out;
+    for (const auto& c : all_controllers()) {
+        std::vector<std::string> box;
+        for (std::size_t i = 0; i < c.dimension(); ++i)
+            box.push_back(
+                fmt::format("{} in [{:g}, {:g}]", c.gain_names[i], c.lower[i], c.upper[i]));
+        out +=
+            fmt::format("{:<13} {}\n{:<13} {}\n", c.name, fmt::join(box, ", "), "", c.description);
+        if (!c.paper_gains.empty())
+            out += fmt::format("{:<13} the paper's gains (Table 3): {:g}\n", "",
+                               fmt::join(c.paper_gains, ","));
+    }
+    return out;
+}
+
+nlohmann::ordered_json controllers_json() {
+    nlohmann::ordered_json list = nlohmann::ordered_json::array();
+    for (const auto& c : all_controllers()) {
+        nlohmann::ordered_json j;
+        j["name"] = c.name;
+        j["description"] = c.description;
+        j["gain_names"] = c.gain_names;
+        j["lower"] = c.lower;
+        j["upper"] = c.upper;
+        j["paper_gains"] = c.paper_gains;
+        j["example_gains"] = c.example_gains;
+        list.push_back(j);
+    }
+    return list;
+}
+
 std::string format_gains(ControllerKind controller, const std::vector<double>& gains) {
     const auto& info = controller_info(controller);
     std::string out;

@@ -94,6 +94,12 @@ nlohmann::ordered_json optional_number(std::optional<double> x);
 // reach another folder ("../x" gives ".._x", one name in the output folder).
 std::string file_name_part(std::string name);
 
+// Every controller of the registry, one block each: name, gains with their default box, what it
+// is, the paper's gains if it has them (tuner/simulate --list-controllers).
+std::string controllers_listing();
+// The same as JSON: [{name, description, gain_names, lower, upper, paper_gains, example_gains}].
+nlohmann::ordered_json controllers_json();
+
 // Gains as "c=6.8089 k1=4.9999 k2=3.7992".
 std::string format_gains(ControllerKind controller, const std::vector<double>& gains);
 // A two-column table of the metrics for people.

@@ -20,8 +20,27 @@ namespace pendulum::app {
 
 namespace {
 
-constexpr ControllerKind kControllers[] = {ControllerKind::smc, ControllerKind::stsmc,
-                                           ControllerKind::astsmc};
+// The paper's controllers: those of the registry with Table 3 gains, in registry order.
+const std::vector<ControllerKind>& paper_controllers() {
+    static const std::vector<ControllerKind> kinds = [] {
+        std::vector<ControllerKind> k;
+        for (const auto& c : all_controllers())
+            if (!c.paper_gains.empty()) k.push_back(c.kind);
+        return k;
+    }();
+    return kinds;
+}
+
+std::size_t paper_index(ControllerKind c) {
+    const auto& k = paper_controllers();
+    return static_cast<std::size_t>(std::find(k.begin(), k.end(), c) - k.begin());
+}
+
+// 1-based gnuplot column of `name` in a trajectory file of `c` (core/simulator.hpp).
+std::size_t trajectory_column(ControllerKind c, const Scenario& scenario, const std::string& name) {
+    const auto cols = trajectory_columns(c, scenario);
+    return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin()) + 1;
+}
 const char* const kScenarios[] = {"paper-nominal", "paper-load"};
 
 struct PaperTables {
@@ -45,25 +64,14 @@ PaperTables load_paper_tables() {
     return {parse_strict_json(read_text_file(path, "paper tables file"), path)};
 }
 
-std::string trajectory_csv(const std::vector<TrajectorySample>& samples) {
-    std::string out = "t,theta,omega,theta_ref,error,u,s,z,phihat,phi\n";
-    for (const auto& p : samples)
-        out += fmt::format(
-            "{:.6f},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", p.t,
-            p.theta, p.omega, p.theta_ref, p.error, p.u, p.s, p.z, p.phihat, p.phi);
-    return out;
-}
-
-nlohmann::ordered_json trajectory_json(const std::vector<TrajectorySample>& samples) {
+nlohmann::ordered_json trajectory_json(ControllerKind c, const Scenario& scenario,
+                                       const std::vector<TrajectorySample>& samples) {
     nlohmann::ordered_json j;
-    for (const char* c :
-         {"t", "theta", "omega", "theta_ref", "error", "u", "s", "z", "phihat", "phi"})
-        j[c] = nlohmann::ordered_json::array();
+    const auto columns = trajectory_columns(c, scenario);
+    for (const auto& name : columns) j[name] = nlohmann::ordered_json::array();
     for (const auto& p : samples) {
-        j["t"].push_back(p.t), j["theta"].push_back(p.theta), j["omega"].push_back(p.omega);
-        j["theta_ref"].push_back(p.theta_ref), j["error"].push_back(p.error), j["u"].push_back(p.u);
-        j["s"].push_back(p.s), j["z"].push_back(p.z), j["phihat"].push_back(p.phihat),
-            j["phi"].push_back(p.phi);
+        const auto values = trajectory_values(p, c, scenario);
+        for (std::size_t i = 0; i < columns.size(); ++i) j[columns[i]].push_back(values[i]);
     }
     return j;
 }
@@ -105,11 +113,12 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     fs::create_directories(o.out_dir + "/data", ec);
     if (ec) throw UsageError("--out", o.out_dir + ": cannot create: " + ec.message());
 
-    // The tuning runs: pso:paper (and pso:clerc, to judge w = 1.4) on 3 controllers × 2 scenarios.
+    // The tuning runs: pso:paper (and pso:clerc, to judge w = 1.4) on the paper's controllers
+    // (those with Table 3 gains) × 2 scenarios.
     Suite suite;
     suite.name = "reproduce";
     for (const char* sc : kScenarios)
-        for (ControllerKind c : kControllers) {
+        for (ControllerKind c : paper_controllers()) {
             SuiteProblem p;
             p.controller = c;
             p.scenario_path = shipped_dir(Shipped::scenarios) + "/" + sc + ".json";
@@ -149,7 +158,9 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     std::vector<std::vector<double>> found(suite.problems.size());
     for (std::size_t p = 0; p < suite.problems.size(); ++p)
         if (const auto* r = median_run(run, p, 0)) found[p] = r->result.best_x;
-    for (std::size_t ci = 0; ci < 3; ++ci) {
+    const auto& kControllers = paper_controllers();
+    const std::size_t nc = kControllers.size();
+    for (std::size_t ci = 0; ci < nc; ++ci) {
         const ControllerKind c = kControllers[ci];
         auto spread = [&](std::size_t p) {
             std::vector<double> v;
@@ -164,11 +175,11 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             "| {} | {} | {} | {} | {} | {} | {} |\n", controller_name(c),
             fmt::join(controller_info(c).gain_names, ", "), gains_text(paper.gains(c)),
             found[ci].empty() ? "–" : gains_text(found[ci]),
-            found[3 + ci].empty() ? "–" : gains_text(found[3 + ci]), spread(ci), spread(3 + ci));
+            found[nc + ci].empty() ? "–" : gains_text(found[nc + ci]), spread(ci), spread(nc + ci));
         table3.push_back({{"controller", std::string(controller_name(c))},
                           {"paper", paper.gains(c)},
                           {"found_nominal", found[ci]},
-                          {"found_load", found[3 + ci]}});
+                          {"found_load", found[nc + ci]}});
     }
     report["table3"] = table3;
 
@@ -183,7 +194,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             title);
         auto rows = nlohmann::ordered_json::array();
         for (ControllerKind c : controllers) {
-            const std::size_t p = scenario_index * 3 + static_cast<std::size_t>(c);
+            const std::size_t p = scenario_index * nc + paper_index(c);
             const Scenario& sc = suite.problems[p].scenario;
             std::vector<Row> variants = {{"paper's gains", paper.gains(c), {}}};
             if (!found[p].empty()) variants.push_back({"found (pso:paper)", found[p], {}});
@@ -219,10 +230,10 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     };
     report["table4"] =
         metric_table(0, "table4_nominal", "Table 4: Scenario I (`paper-nominal`)",
-                     {ControllerKind::stsmc, ControllerKind::smc, ControllerKind::astsmc});
+                     {controller_kind("stsmc"), controller_kind("smc"), controller_kind("astsmc")});
     report["table5"] =
         metric_table(1, "table5_load", "Table 5: Scenario II (`paper-load`)",
-                     {ControllerKind::astsmc, ControllerKind::stsmc, ControllerKind::smc});
+                     {controller_kind("astsmc"), controller_kind("stsmc"), controller_kind("smc")});
     md +=
         "\nSettling time: 2 % band of the step; steady-state error: mean |e| over the last 0.5 s "
         "(docs/model.md §7). "
@@ -295,8 +306,9 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             std::vector<TrajectorySample> samples;
             rollout(prob.scenario, prob.controller, gains, prob.scenario.plant, &samples);
             const std::string name = traj_name(prob.scenario.name, prob.controller, which);
-            write_file_atomically(data + "/" + name + ".csv", trajectory_csv(samples));
-            trajectories[name] = trajectory_json(samples);
+            write_file_atomically(data + "/" + name + ".csv",
+                                  trajectory_csv(prob.controller, prob.scenario, samples, 10));
+            trajectories[name] = trajectory_json(prob.controller, prob.scenario, samples);
         }
     }
     write_file_atomically(data + "/trajectories.json", trajectories.dump() + "\n");
@@ -306,9 +318,9 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         std::string file, caption;
     };
     std::vector<Figure> figures;
-    const char* fig_cost[] = {"fig03_cost_smc", "fig04_cost_stsmc", "fig05_cost_astsmc"};
-    for (std::size_t ci = 0; ci < 3; ++ci) {
+    for (std::size_t ci = 0; ci < nc; ++ci) {
         const std::string c(controller_name(kControllers[ci]));
+        const std::string fig_file = fmt::format("fig{:02}_cost_{}", 3 + ci, c);
         const std::string body = fmt::format(
             "set title 'Cost (ITAE) against iteration, {0}: median of {1} seeds, band = min to "
             "max' noenhanced\n"
@@ -322,9 +334,9 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
             "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'paper-load (Scenario "
             "II)'",
             c, o.seeds);
-        render_plot(o.out_dir, fig_cost[ci], body);
+        render_plot(o.out_dir, fig_file, body);
         figures.push_back(
-            {fig_cost[ci], fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
+            {fig_file, fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
     }
     auto response_plot = [&](const std::string& file, const std::string& scenario,
                              std::vector<ControllerKind> cs, const std::string& caption) {
@@ -375,38 +387,43 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         figures.push_back({file, caption});
     };
     response_plot("fig06_response_nominal", "paper-nominal",
-                  {ControllerKind::smc, ControllerKind::stsmc},
+                  {controller_kind("smc"), controller_kind("stsmc")},
                   "Fig 6: Scenario I responses, SMC and STSMC");
-    control_plot("fig07_u_smc_nominal", "paper-nominal", ControllerKind::smc,
+    control_plot("fig07_u_smc_nominal", "paper-nominal", controller_kind("smc"),
                  "Fig 7: control signal, SMC, Scenario I");
-    control_plot("fig08_u_stsmc_nominal", "paper-nominal", ControllerKind::stsmc,
+    control_plot("fig08_u_stsmc_nominal", "paper-nominal", controller_kind("stsmc"),
                  "Fig 8: control signal, STSMC, Scenario I");
     response_plot("fig09_response_load", "paper-load",
-                  {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc},
+                  {controller_kind("smc"), controller_kind("stsmc"), controller_kind("astsmc")},
                   "Fig 9: Scenario II responses under a 0.1 N·m load from 1 s");
-    control_plot("fig10_u_smc_load", "paper-load", ControllerKind::smc,
+    control_plot("fig10_u_smc_load", "paper-load", controller_kind("smc"),
                  "Fig 10: control signal, SMC, Scenario II");
-    control_plot("fig11_u_stsmc_load", "paper-load", ControllerKind::stsmc,
+    control_plot("fig11_u_stsmc_load", "paper-load", controller_kind("stsmc"),
                  "Fig 11: control signal, STSMC, Scenario II");
-    control_plot("fig11b_u_astsmc_load", "paper-load", ControllerKind::astsmc,
+    control_plot("fig11b_u_astsmc_load", "paper-load", controller_kind("astsmc"),
                  "Fig 11b: control signal, ASTSMC, Scenario II");
     {
         std::string body =
             "set title 'Fig 12: disturbance estimate of ASTSMC against the true load, Scenario II' "
             "noenhanced\n"
             "set xlabel 'time (s)'\nset ylabel 'torque (N m)'\nset key bottom right\nplot ";
+        const ControllerKind astsmc = controller_kind("astsmc");
+        const Scenario& load = suite.problems[nc + paper_index(astsmc)].scenario;
+        const std::size_t phi = trajectory_column(astsmc, load, "phi"),
+                          phihat = trajectory_column(astsmc, load, "phihat");
         body += fmt::format(
-            "'data/{}.csv' skip 1 using 1:10 with lines lw 2 lc rgb 'black' title 'true φ', \\\n",
-            traj_name("paper-load", ControllerKind::astsmc, "paper"));
+            "'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb 'black' title 'true φ', \\\n",
+            traj_name("paper-load", astsmc, "paper"), phi);
         body += fmt::format(
-            "     '' skip 1 using 1:9 with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper "
-            "gains)'");
+            "     '' skip 1 using 1:{} with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper "
+            "gains)'",
+            phihat);
         if (fs::exists(o.out_dir + "/data/" +
-                       traj_name("paper-load", ControllerKind::astsmc, "found") + ".csv"))
+                       traj_name("paper-load", controller_kind("astsmc"), "found") + ".csv"))
             body += fmt::format(
-                ", \\\n     'data/{}.csv' skip 1 using 1:9 with lines lw 2 lc rgb '#d62728' title "
+                ", \\\n     'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' title "
                 "'estimate φ̂ (found gains)'",
-                traj_name("paper-load", ControllerKind::astsmc, "found"));
+                traj_name("paper-load", astsmc, "found"), phihat);
         render_plot(o.out_dir, "fig12_phihat", body);
         figures.push_back({"fig12_phihat", "Fig 12: φ̂ against φ (ASTSMC, Scenario II)"});
     }

@@ -1301,6 +1301,9 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
                     a.push_back({{"name", x.name}, {"summary", x.summary}});
                 send_json(res, 200, ojson{{"algos", std::move(a)}});
             }));
+    svr.Get("/v1/controllers", guarded([&](const httplib::Request&, httplib::Response& res) {
+                send_json(res, 200, ojson{{"controllers", app::controllers_json()}});
+            }));
     svr.Get("/v1/scenarios", guarded([&](const httplib::Request&, httplib::Response& res) {
                 ojson a = ojson::array();
                 for (const auto& name : shipped_scenarios(scenario_dir)) {

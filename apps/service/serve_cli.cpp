@@ -212,7 +212,7 @@ std::unique_ptr<ServiceCommands> add_service_commands(CLI::App& app) {
         app.add_subcommand("submit", "submit a tuning job to a `tuner serve` (the tuner's flags)");
     client_options(c->submit);
     auto& j = c->job;
-    c->submit->add_option("--controller", j.controller, "smc, stsmc or astsmc (required)");
+    c->submit->add_option("--controller", j.controller, controller_names_text() + " (required)");
     c->submit->add_option("--algo", j.algo, "optimiser name (default pso)");
     c->submit->add_option("--scenario", j.scenario,
                           "a local scenario file (sent inline) or a shipped scenario's name");

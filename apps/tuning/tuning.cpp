@@ -90,7 +90,7 @@ void apply_bounds_json(const nlohmann::ordered_json& bounds, const std::string& 
 
 TuneRequest build_tune_request(const TuneFlags& f) {
     if (f.controller.empty())
-        throw UsageError("--controller", "is required (smc, stsmc or astsmc)");
+        throw UsageError("--controller", "is required (" + controller_names_text() + ")");
     TuneRequest req;
     req.controller = parse_controller_flag("--controller", f.controller);
     req.scenario = f.scenario ? *f.scenario : load_scenario_flag("--scenario", f.scenario_path);

@@ -16,7 +16,7 @@
 namespace pendulum::app {
 
 struct TuneRequest {
-    ControllerKind controller = ControllerKind::stsmc;
+    ControllerKind controller = controller_kind("stsmc");
     Scenario scenario;
     std::string scenario_path;
     std::string algo = "pso";

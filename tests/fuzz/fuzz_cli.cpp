@@ -29,10 +29,10 @@
 #include <string>
 #include <vector>
 
-#include "apps/common/app_common.hpp"
 #include "apps/cli/compare_options.hpp"
 #include "apps/cli/simulate_options.hpp"
 #include "apps/cli/tuner_options.hpp"
+#include "apps/common/app_common.hpp"
 #include "apps/reproduce/reproduce.hpp"
 #include "apps/tuning/tuning.hpp"
 #include "core/atomic_file.hpp"
@@ -257,10 +257,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         fuzz_compare(words);
         for (const auto& w : words) {
             fuzz_numbers(w);
-            for (ControllerKind c :
-                 {ControllerKind::smc, ControllerKind::stsmc, ControllerKind::astsmc}) {
-                fuzz_gains(c, w);
-                fuzz_bounds(c, w);
+            for (const auto& c : all_controllers()) {
+                fuzz_gains(c.kind, w);
+                fuzz_bounds(c.kind, w);
             }
         }
     }

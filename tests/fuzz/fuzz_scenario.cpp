@@ -56,7 +56,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if ((s.steps + 1) * plants > kMaxRolloutSamples) return 0;
     for (const auto& info : pendulum::all_controllers()) {
         const pendulum::ScenarioEvaluation ev =
-            pendulum::evaluate_scenario(s, info.kind, info.paper_gains);
+            pendulum::evaluate_scenario(s, info.kind, info.example_gains);
         // A cost is reported only when no simulated plant diverged.
         check(ev.diverged == !ev.cost.has_value());
         // KNOWN FINDING, not checked here so that CI runs stay green until it is fixed: the cost

@@ -218,7 +218,10 @@ async function refreshOnce() {
 }
 
 async function loadChoices() {
-  const [{ algos }, { scenarios }] = await Promise.all([api("/v1/algos"), api("/v1/scenarios")]);
+  const [{ algos }, { scenarios }, { controllers }] = await Promise.all([api("/v1/algos"), api("/v1/scenarios"), api("/v1/controllers")]);
+  const ctl = $("#f-controller");
+  const chosen = ctl.value || "stsmc";
+  ctl.innerHTML = controllers.map((c) => `<option value="${c.name}"${c.name === chosen ? " selected" : ""} title="${c.description}">${c.name} (${c.gain_names.join(", ")})</option>`).join("");
   $("#algos").innerHTML = algos.map((a) => `<option value="${a.name}">${a.summary}</option>`).join("");
   const sel = $("#f-scenario");
   sel.innerHTML = scenarios.map((s) => `<option${s.name === "paper-nominal" ? " selected" : ""}>${s.name}</option>`).join("");

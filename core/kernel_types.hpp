@@ -1,0 +1,66 @@
+#pragma once
+// The rollout kernel's plain inputs and outputs (core/rollout_kernel.hpp). They cross from the
+// target-specific kernel code to the rest of the program, so they are plain aggregates: no default
+// member initialisers, hence no constructor that a kernel translation unit could emit
+// (core/lanes.hpp explains the multi-target rules). core/rollout_setup.hpp builds them from a
+// Scenario.
+#include <cstdint>
+
+#include "core/metrics_accumulator.hpp"
+
+namespace pendulum {
+
+// Room for the gains of the widest law, per lane (the registry checks every law fits).
+inline constexpr int kMaxGains = 6;
+// Room for the signals a law shows in a trajectory (s, z, φ̂, ...).
+inline constexpr int kMaxTrace = 4;
+// Most samples a sensor may delay the measurement by (its ring buffer is 2·delay values a lane).
+inline constexpr std::int64_t kMaxSensorDelay = 10'000;
+
+// θd(t): a step holds `value`; a sine is offset + amplitude·sin(omega·t).
+struct ReferenceTerm {
+    bool is_step;
+    double value, offset, amplitude, omega;  // omega = (2π)·F
+};
+
+// One entry of φ(t), active for t ≥ start: a step adds `value`, a sine amplitude·sin(omega·t).
+struct DisturbanceTerm {
+    bool is_step;
+    double start, value, amplitude, omega;  // omega = (2π)·F
+};
+
+// What every lane of a rollout shares: the scenario, and the nominal plant the laws use.
+struct RolloutSetup {
+    double h;
+    std::int64_t steps;  // N
+    bool continuous;     // the law inside the RK4 ODE; else zoh
+    double theta0, omega0, phihat0;
+    ReferenceTerm reference;
+    const DisturbanceTerm* disturbances;
+    int disturbance_count;
+    bool clip;
+    double u_max;
+    // The nominal plant, as the laws read it: its J and km, and the ratios they share.
+    double J, km;
+    double C_over_J, mdg_over_J, J_over_km;  // C/J, ((m·d)·g)/J, J/km
+    // The sensor (zoh only): the law sees θ of sample k − delay, quantised to a multiple of
+    // quantization (0: none), and θ̇ of sample k − delay. sensed = either is non-zero.
+    bool sensed;
+    double quantization;
+    std::int64_t delay;
+    MetricsSetup metrics;
+};
+
+// One lane: the gains, in the law's order, and the simulated plant.
+struct LaneSpec {
+    double gains[kMaxGains];  // unused entries 0
+    double km, C, mdg, J;     // simulated plant; mdg = (m·d)·g
+};
+
+struct LaneOutcome {
+    bool diverged;
+    std::int64_t diverged_at;  // sample k at which the state left the finite box, −1 if not
+    MetricSums sums;           // meaningful only when !diverged
+};
+
+}  // namespace pendulum
