@@ -2,10 +2,12 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"
+#include "core/kernel_types.hpp"
 
 namespace pendulum {
 
@@ -74,6 +76,34 @@ Disturbance read_disturbance(const ObjectReader& r) {
     return d;
 }
 
+// `sensor` (zoh only): {quantization: q ≥ 0 rad, delay: d samples, a whole number 0..N}.
+SensorModel read_sensor(const ObjectReader& parent, const Scenario& s) {
+    const Json& j = parent.at("sensor");
+    if (!j.is_object()) parent.fail("sensor", "must be an object, got " + type_name(j));
+    if (s.mode != SimulationMode::zoh)
+        parent.fail("sensor", "is for zoh mode only (this scenario's mode is continuous)");
+    const ObjectReader r(j, "sensor", s.source);
+    r.allow_only({"quantization", "delay"});
+    SensorModel sensor;
+    sensor.present = true;
+    if (auto q = r.number("quantization")) {
+        require_non_negative(r, "quantization", *q);
+        sensor.quantization = *q;
+    }
+    if (auto d = r.number("delay")) {
+        require_non_negative(r, "delay", *d);
+        if (*d != std::floor(*d))
+            r.fail(r.field("delay"), fmt::format("must be a whole number of samples, got {}", *d));
+        const auto limit = std::min<std::int64_t>(s.steps, kMaxSensorDelay);
+        if (*d > static_cast<double>(limit))
+            r.fail(r.field("delay"),
+                   fmt::format("must be at most {} samples ({}), got {}", limit,
+                               limit == s.steps ? "the horizon's N" : "the sensor's limit", *d));
+        sensor.delay = static_cast<std::int64_t>(*d);
+    }
+    return sensor;
+}
+
 }  // namespace
 
 std::string_view mode_name(SimulationMode m) {
@@ -85,7 +115,7 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
     const Json root = parse_strict_json(json_text, source);
     ObjectReader r(root, "", source);
     r.allow_only({"name", "description", "plant", "reference", "initial", "horizon", "dt", "mode",
-                  "u_max", "disturbance", "plant_variants", "aggregate", "cost"});
+                  "u_max", "sensor", "disturbance", "plant_variants", "aggregate", "cost"});
 
     Scenario s;
     s.source = source;
@@ -142,6 +172,8 @@ Scenario parse_scenario(const std::string& json_text, const std::string& source)
         s.u_max = r.number("u_max");
         require_positive(r, "u_max", *s.u_max);
     }
+
+    if (r.has("sensor")) s.sensor = read_sensor(r, s);
 
     if (r.has("disturbance")) {
         const Json& list = r.at("disturbance");

@@ -964,3 +964,69 @@ TEST(ScenarioFiles, LoadEqualsParseOfTheText) {
     EXPECT_EQ(a.u_max, b.u_max);
     EXPECT_EQ(a.steps, b.steps);
 }
+
+// ---------------------------------------------------------------------------------------------
+// sensor (zoh only): {quantization: q ≥ 0 rad, delay: whole number of samples, 0..N}
+
+TEST(ScenarioSensor, AbsentMeansTheTrueStateAndBothKeysAreRead) {
+    const Scenario none = parse(minimal());
+    EXPECT_FALSE(none.sensor.present);
+    EXPECT_EQ(none.sensor.quantization, 0.0);
+    EXPECT_EQ(none.sensor.delay, 0);
+    Json j = minimal();
+    j["sensor"] = Json{{"quantization", 0.0015}, {"delay", 3}};
+    const Scenario s = parse(j);
+    EXPECT_TRUE(s.sensor.present);
+    EXPECT_EQ(s.sensor.quantization, 0.0015);
+    EXPECT_EQ(s.sensor.delay, 3);
+    j["sensor"] = Json::object();  // both default to 0
+    const Scenario e = parse(j);
+    EXPECT_TRUE(e.sensor.present);
+    EXPECT_EQ(e.sensor.quantization, 0.0);
+    EXPECT_EQ(e.sensor.delay, 0);
+    j["sensor"] = Json{{"delay", 2.0}};  // a whole number written as a float
+    EXPECT_EQ(parse(j).sensor.delay, 2);
+    j["sensor"] = Json{{"delay", 100}};  // = N, the horizon's samples (1 / 0.01)
+    EXPECT_EQ(parse(j).sensor.delay, 100);
+}
+
+TEST(ScenarioSensor, BadFieldsAreNamed) {
+    Json j = minimal();
+    j["sensor"] = Json{{"quantisation", 0.01}};
+    EXPECT_TRUE(Rejects(j, "sensor.quantisation", {"unknown"}));
+    j["sensor"] = Json{{"quantization", -0.01}};
+    EXPECT_TRUE(Rejects(j, "sensor.quantization", {">= 0"}));
+    j["sensor"] = Json{{"quantization", "fine"}};
+    EXPECT_TRUE(Rejects(j, "sensor.quantization"));
+    j["sensor"] = Json{{"delay", -1}};
+    EXPECT_TRUE(Rejects(j, "sensor.delay", {">= 0"}));
+    j["sensor"] = Json{{"delay", 1.5}};
+    EXPECT_TRUE(Rejects(j, "sensor.delay", {"whole number"}));
+    j["sensor"] = Json{{"delay", 101}};  // N = 100
+    EXPECT_TRUE(Rejects(j, "sensor.delay", {"at most 100"}));
+    j["sensor"] = Json{{"delay", true}};
+    EXPECT_TRUE(Rejects(j, "sensor.delay"));
+    j["sensor"] = 0.01;
+    EXPECT_TRUE(Rejects(j, "sensor", {"object"}));
+    j["sensor"] = Json::array();
+    EXPECT_TRUE(Rejects(j, "sensor", {"object"}));
+}
+
+TEST(ScenarioSensor, DelayHasAnUpperLimitBeyondLongHorizons) {
+    Json j = minimal();
+    j["horizon"] = 100.0;
+    j["dt"] = 0.001;  // N = 100 000
+    j["sensor"] = Json{{"delay", 10000}};
+    EXPECT_EQ(parse(j).sensor.delay, 10000);
+    j["sensor"] = Json{{"delay", 10001}};
+    EXPECT_TRUE(Rejects(j, "sensor.delay", {"at most 10000"}));
+}
+
+TEST(ScenarioSensor, ContinuousModeHasNoSensor) {
+    Json j = minimal();
+    j["mode"] = "continuous";
+    j["sensor"] = Json{{"quantization", 0.01}};
+    EXPECT_TRUE(Rejects(j, "sensor", {"zoh"}));
+    j["sensor"] = Json::object();  // even an empty one: the model is a sampled one
+    EXPECT_TRUE(Rejects(j, "sensor", {"zoh"}));
+}
