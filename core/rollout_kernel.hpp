@@ -207,9 +207,13 @@ class Sensor {
     std::int64_t slot_ = 0;
 };
 
+// What rollout_zoh holds instead of a Sensor when the law sees the true state.
+struct NoSensor {
+    NoSensor(const RolloutSetup&, double*) {}
+};
+
 // zoh (docs/model.md §5.2): the controller samples at t_k and holds u over [t_k, t_k + h); its
-// states advance after
-// the plant step. Rolls out L::width lanes in lockstep until k = N or every lane has diverged. A
+// states advance after the plant step. Rolls out L::width lanes in lockstep until k = N or every lane has diverged. A
 // lane that diverges is recorded and parked on the initial state: its later values are never
 // used, and parking keeps NaN or huge angles out of the sine's slow path. Sensed: the law sees
 // the sensor's output (`ring`: 2·delay·W doubles when setup.delay > 0), else the true state.
@@ -231,7 +235,7 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
     State x = x0;
     M diverged = L::none();
     for (int i = 0; i < L::width; ++i) out[i] = LaneOutcome{false, -1, {}};
-    [[maybe_unused]] Sensor<L> sensor(setup, Sensed ? ring : nullptr);
+    [[maybe_unused]] std::conditional_t<Sensed, Sensor<L>, NoSensor> sensor(setup, ring);
 
     for (std::int64_t k = 0;; ++k) {
         const double t = static_cast<double>(k) * h;
