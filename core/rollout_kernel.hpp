@@ -1,7 +1,7 @@
 #pragma once
-// The rollout (docs/model.md: the plant §1, the sensor §4, the discretisation §5), written once for any lane
-// pack (core/lanes.hpp) and any law of the registry (core/controllers/registry.hpp). `rollout`
-// runs it with the scalar pack, the batched path (core/batch_rollout.hpp) with W lanes in
+// The rollout (docs/model.md: the plant §1, the sensor §4, the discretisation §5), written once for
+// any lane pack (core/lanes.hpp) and any law of the registry (core/controllers/registry.hpp).
+// `rollout` runs it with the scalar pack, the batched path (core/batch_rollout.hpp) with W lanes in
 // lockstep, each lane a (gain vector, simulated plant) pair. Both evaluate every formula in the
 // order docs/model.md writes it, with the same sine, so a lane computes the bits
 // `rollout` computes, in zoh and in continuous mode.
@@ -68,8 +68,8 @@ struct LanePacks {
     }
 };
 
-// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (docs/model.md §1.1), with sin θ supplied so the law and the
-// plant share one sine per stage when the law sees the true state.
+// θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (docs/model.md §1.1), with sin θ supplied so
+// the law and the plant share one sine per stage when the law sees the true state.
 template <class L>
 PENDULUM_SIMD_INLINE typename L::D plant_acceleration(const LanePacks<L>& p,
                                                       typename L::D sin_theta, typename L::D omega,
@@ -84,8 +84,8 @@ PENDULUM_SIMD_INLINE typename L::D clip(const RolloutSetup& setup, typename L::D
     return u;
 }
 
-// docs/model.md §6's divergence test, inverted: θ and θ̇ finite and |θ| ≤ 1000 (|θ| ≤ 1000 is false for NaN
-// and ±∞ too).
+// docs/model.md §6's divergence test, inverted: θ and θ̇ finite and |θ| ≤ 1000 (|θ| ≤ 1000 is false
+// for NaN and ±∞ too).
 template <class L>
 PENDULUM_SIMD_INLINE typename L::M inside_finite_box(typename L::D theta, typename L::D omega) {
     return L::mask_and(abs<L>(theta) <= L::splat(kDivergenceAngle), is_finite<L>(omega));
@@ -213,11 +213,11 @@ struct NoSensor {
 };
 
 // zoh (docs/model.md §5.2): the controller samples at t_k and holds u over [t_k, t_k + h); its
-// states advance after the plant step. Rolls out L::width lanes in lockstep until k = N or every lane has diverged. A
-// lane that diverges is recorded and parked on the initial state: its later values are never
-// used, and parking keeps NaN or huge angles out of the sine's slow path. Sensed: the law sees
-// the sensor's output (`ring`: 2·delay·W doubles when setup.delay > 0), else the true state.
-// `observe(SampleView)` sees every sample, before the step that follows it.
+// states advance after the plant step. Rolls out L::width lanes in lockstep until k = N or every
+// lane has diverged. A lane that diverges is recorded and parked on the initial state: its later
+// values are never used, and parking keeps NaN or huge angles out of the sine's slow path. Sensed:
+// the law sees the sensor's output (`ring`: 2·delay·W doubles when setup.delay > 0), else the true
+// state. `observe(SampleView)` sees every sample, before the step that follows it.
 template <class L, class Law, bool Sensed, class Observer = NoSampleObserver>
 void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* out,
                  double* ring = nullptr, Observer&& observe = {}) {

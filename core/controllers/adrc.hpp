@@ -1,8 +1,8 @@
 #pragma once
-// adrc: linear active disturbance rejection control, bandwidth-parameterised (model
-// documentation, "adrc"). b0 = km/J of the nominal plant; a third-order extended state observer
-// ẑ = (ẑ1, ẑ2, ẑ3) estimates θ, θ̇ and the total disturbance, ẑ(0) = (θ(0), θ̇(0), 0), with
-// l1 = 3·wo, l2 = 3·(wo·wo), l3 = (wo·wo)·wo:
+// adrc: linear active disturbance rejection control, bandwidth-parameterised (docs/model.md §3.7).
+// b0 = km/J of the nominal plant; a third-order extended state observer ẑ = (ẑ1, ẑ2, ẑ3) estimates
+// θ, θ̇ and the total disturbance, ẑ(0) = (θ(0), θ̇(0), 0), with l1 = 3·wo, l2 = 3·(wo·wo), l3 =
+// (wo·wo)·wo:
 //   u = ((((wc·wc)·(θd − ẑ1) + (2·wc)·(θ̇d − ẑ2)) + θ̈d) − ẑ3)/b0, then the clip;
 //   with ε = θ − ẑ1 (θ measured) and the applied u:
 //   ẑ1' = ẑ2 + l1·ε,  ẑ2' = (ẑ3 + b0·u) + l2·ε,  ẑ3' = l3·ε.

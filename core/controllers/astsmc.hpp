@@ -1,6 +1,5 @@
 #pragma once
-// astsmc: adaptive super-twisting sliding-mode control (the paper's eq. 27-31; model
-// documentation, "astsmc").
+// astsmc: adaptive super-twisting sliding-mode control (the paper's eq. 28-31; docs/model.md §3.4).
 //   u = (J/km)·(a − φ̂/J + k3·√|s|·sgn(s) + k4·z),  ż = sgn(s), z(0) = 0,
 //   dφ̂/dt = −(n/J)·s, φ̂(0) = initial.phihat.
 #include "core/controllers/law.hpp"

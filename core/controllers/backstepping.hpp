@@ -1,5 +1,5 @@
 #pragma once
-// backstepping: backstepping control on the nominal model (model documentation, "backstepping").
+// backstepping: backstepping control on the nominal model (docs/model.md §3.6).
 // With s = ė + c1·e and a = θ̈d + (C/J)·θ̇ + (m·d·g/J)·sin θ + c1·ė (the sliding laws' equivalent
 // part with c = c1):
 //   u = (J/km)·(a + e + c2·s), no controller states.

@@ -54,7 +54,7 @@ struct Measurement {
     typename L::D theta, omega, sin_theta;
 };
 
-// The sliding-mode family's common part (model documentation, "sliding-mode laws"): with
+// The sliding-mode family's common part (docs/model.md §3.1): with
 // e = θd − θ, ė = θ̇d − θ̇, the surface s = ė + c·e and the equivalent part in acceleration units
 // a = θ̈d + (C/J)·θ̇ + (m·d·g/J)·sin θ + c·ė, left to right, on the nominal plant.
 template <class L>

@@ -1,6 +1,5 @@
 #pragma once
-// pid: proportional-integral-derivative control with clamping anti-windup (model documentation,
-// "pid").
+// pid: proportional-integral-derivative control with clamping anti-windup (docs/model.md §3.5).
 //   u = (kp·e + ki·q) + kd·ė,  q̇ = e, q(0) = 0 (derivative on the measured rate, no filter);
 //   q is held (zoh: q_{k+1} = q_k; continuous: q̇ = 0) while u_max is set, |u| > u_max and
 //   e·u > 0, with u the unclipped law and e the law's own error.

@@ -1,5 +1,5 @@
 #pragma once
-// smc: classical sliding-mode control (the paper's eq. 5-12; model documentation, "smc").
+// smc: classical sliding-mode control (the paper's eq. 5-12; docs/model.md §3.2).
 //   u = (J/km)·(a + k·sgn(s)), no controller states.
 #include "core/controllers/law.hpp"
 

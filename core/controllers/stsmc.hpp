@@ -1,6 +1,5 @@
 #pragma once
-// stsmc: super-twisting sliding-mode control (the paper's eq. 20-26; model documentation,
-// "stsmc").
+// stsmc: super-twisting sliding-mode control (the paper's eq. 20-27; docs/model.md §3.3).
 //   u = (J/km)·(a + k1·√|s|·sgn(s) + k2·z),  ż = sgn(s), z(0) = 0.
 #include "core/controllers/law.hpp"
 

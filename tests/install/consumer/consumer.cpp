@@ -17,8 +17,8 @@ int main(int argc, char** argv) {
         return 2;
     }
     using namespace pendulum;
-    CostEngine engine(load_scenario(argv[1]), ControllerKind::stsmc, 1);
-    const double cost = engine.evaluate_one(controller_info(ControllerKind::stsmc).paper_gains);
+    CostEngine engine(load_scenario(argv[1]), controller_kind("stsmc"), 1);
+    const double cost = engine.evaluate_one(controller_info(controller_kind("stsmc")).paper_gains);
 
     // (x − 1)² + (y + 2)² on [−5, 5]²: the minimum 0 at (1, −2).
     opt::Problem problem;
