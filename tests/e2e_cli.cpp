@@ -161,8 +161,8 @@ TEST(CliSimulateErrors, MissingGains) {
 }
 
 TEST(CliSimulateErrors, UnknownController) {
-    const auto r = e2e::run("simulate", {"--controller", "pid", "--gains", "1,2"});
-    expect_usage_error(r, {"--controller", "pid"});
+    const auto r = e2e::run("simulate", {"--controller", "lqr", "--gains", "1,2"});
+    expect_usage_error(r, {"--controller", "lqr"});
 }
 
 TEST(CliSimulateErrors, WrongNumberOfGains) {
@@ -532,7 +532,7 @@ TEST(CliTunerErrors, MissingController) {
 }
 
 TEST(CliTunerErrors, UnknownController) {
-    expect_usage_error(e2e::run("tuner", {"--controller", "pid"}), {"--controller", "pid"});
+    expect_usage_error(e2e::run("tuner", {"--controller", "lqr"}), {"--controller", "lqr"});
 }
 
 TEST(CliTunerErrors, UnknownFlag) {

@@ -106,7 +106,7 @@ TEST(CliCompare, BadSuiteFilesNameTheField) {
         std::string json, field;
     };
     const Case cases[] = {
-        {R"({"name":"x","problems":[{"controller":"pid","scenario":"paper-nominal"}],"algorithms":["pso"]})",
+        {R"({"name":"x","problems":[{"controller":"lqr","scenario":"paper-nominal"}],"algorithms":["pso"]})",
          "problems[0].controller"},
         {R"({"name":"x","problems":[{"controller":"smc","scenario":"paper-nominal"}],"algorithms":["pso","nope"]})",
          "algorithms[1]"},

@@ -171,7 +171,7 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
          400, "body", "nested deeper"},
         {R"({"controller":"stsmc","colour":"red"})", 400, "colour", "unknown field"},
         {R"({"algo":"pso"})", 400, "controller", "controller: is required"},
-        {R"({"controller":"pid"})", 400, "controller", "controller:"},
+        {R"({"controller":"lqr"})", 400, "controller", "controller:"},
         {R"({"controller":7})", 400, "controller", "must be a string"},
         {R"({"controller":"stsmc","seed":"1"})", 400, "seed", "must be an integer"},
         {R"({"controller":"stsmc","seed":1.5})", 400, "seed", "must be an integer"},
