@@ -1,8 +1,8 @@
 #pragma once
-// Batched rollouts, zoh or continuous (docs/model.md §5): (gain vector, simulated plant) jobs stepped in lockstep,
-// W at a time, by the vector units. The kernel is `rollout`'s own (core/rollout_kernel.hpp) at
-// width W, so each job's result is bit-identical to `rollout` of the same pair, whatever its
-// position in the batch and whatever the other lanes do.
+// Batched rollouts, zoh or continuous (docs/model.md §5): (gain vector, simulated plant) jobs
+// stepped in lockstep, W at a time, by the vector units. The kernel is `rollout`'s own
+// (core/rollout_kernel.hpp) at width W, so each job's result is bit-identical to `rollout` of the
+// same pair, whatever its position in the batch and whatever the other lanes do.
 #include <span>
 #include <string_view>
 #include <vector>

@@ -23,7 +23,8 @@ std::vector<std::string> words(const Array& a) {
 }
 
 // Built once, at first use, from the registry (the boxes are docs/model.md §3.8's).
-// test_controller.cpp checks the bounds element by element (GCC 12 at -O3 with AVX-512 once turned {0.1, 0.1, 0.1, 0.0} into four 0.1s).
+// test_controller.cpp checks the bounds element by element (GCC 12 at -O3 with AVX-512 once turned
+// {0.1, 0.1, 0.1, 0.0} into four 0.1s).
 const std::vector<ControllerInfo>& catalogue() {
     static const std::vector<ControllerInfo> controllers = [] {
         std::vector<ControllerInfo> out;

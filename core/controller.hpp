@@ -1,7 +1,7 @@
 #pragma once
 // The controller catalogue (docs/model.md §3): every control law of the registry
-// (core/controllers/registry.hpp) with its name, gain names in order, default tuning box, and the paper's gains where it has
-// them. Built once from the laws' own files.
+// (core/controllers/registry.hpp) with its name, gain names in order, default tuning box, and the
+// paper's gains where it has them. Built once from the laws' own files.
 #include <cstdint>
 #include <span>
 #include <string>

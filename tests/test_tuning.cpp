@@ -176,5 +176,6 @@ TEST(Tuning, BoundsWithAnInfiniteWidthAreRefused) {
     std::vector<double> lo, hi;
     EXPECT_THROW(apply_bounds_flag("--bounds", "c=-1e308:1e308", controller_kind("stsmc"), lo, hi),
                  UsageError);
-    EXPECT_NO_THROW(apply_bounds_flag("--bounds", "c=-1e307:1e307", controller_kind("stsmc"), lo, hi));
+    EXPECT_NO_THROW(
+        apply_bounds_flag("--bounds", "c=-1e307:1e307", controller_kind("stsmc"), lo, hi));
 }
