@@ -27,10 +27,7 @@ std::string scenario_file(const std::string& name) {
 }
 
 pendulum::ControllerKind controller(const std::string& name) {
-    for (auto k : {pendulum::ControllerKind::smc, pendulum::ControllerKind::stsmc,
-                   pendulum::ControllerKind::astsmc})
-        if (pendulum::controller_name(k) == name) return k;
-    throw std::invalid_argument(name);
+    return pendulum::controller_kind(name);
 }
 
 TEST(BestKnown, EveryEntryIsAPointOfItsProblemWithTheRecordedCost) {
@@ -68,9 +65,10 @@ TEST(BestKnown, EveryEntryIsAPointOfItsProblemWithTheRecordedCost) {
         wider[0] *= 2;
         EXPECT_EQ(pendulum::app::lookup_best_known(scenario.name, kind, lo, wider), std::nullopt);
     }
-    EXPECT_EQ(pendulum::app::lookup_best_known("no-such-scenario", pendulum::ControllerKind::stsmc,
-                                               {0.1, 0.1, 0.1}, {20, 50, 50}),
-              std::nullopt);
+    EXPECT_EQ(
+        pendulum::app::lookup_best_known("no-such-scenario", pendulum::controller_kind("stsmc"),
+                                         {0.1, 0.1, 0.1}, {20, 50, 50}),
+        std::nullopt);
 }
 
 TEST(BestKnown, EveryShippedSuiteLoadsAndTheHardwareSuitesUseTheFixedTargets) {
