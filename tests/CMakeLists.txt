@@ -23,14 +23,15 @@ if(E2E_TEST_SOURCES)
 endif()
 
 # An independent implementation of docs/model.md and docs/scenarios.md in pure Python checks the
-# C++ simulator on every canonical scenario, controller and mode (docs/model.md §9.3's tolerance
-# classes).
+# C++ simulator on every canonical scenario, controller and mode and on sensor scenarios
+# (docs/model.md §9.3's tolerance classes), after its own analytic self-test. It runs its cases
+# in two worker processes.
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_FOUND)
   add_test(NAME spec_reference_crosscheck
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/reference/check_simulate.py
                    --simulate $<TARGET_FILE:simulate> --scenarios ${PROJECT_SOURCE_DIR}/data/scenarios)
-  set_tests_properties(spec_reference_crosscheck PROPERTIES LABELS reference TIMEOUT 600)
+  set_tests_properties(spec_reference_crosscheck PROPERTIES LABELS reference TIMEOUT 600 PROCESSORS 2)
 endif()
 
 # The dashboard of `tuner serve`, end to end in headless Chromium (playwright-core from npm,

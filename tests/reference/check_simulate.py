@@ -1,10 +1,19 @@
 #!/usr/bin/env python3
-"""Cross-check the C++ `simulate` binary against spec_reference.py (docs/cli.md §2 and docs/model.md §9.3).
+"""Cross-check the C++ `simulate` binary against spec_reference.py (docs/cli.md §2, docs/model.md).
 
-    check_simulate.py --simulate build/bin/simulate --scenarios data/scenarios [--cases N] [--seed S]
+    check_simulate.py --simulate build/bin/simulate --scenarios data/scenarios [--cases N]
+                      [--seed S] [--jobs J] [--no-sensor]
 
-Cases: the four canonical scenarios x {smc, stsmc, astsmc} x {zoh, continuous} x
-{paper Table 3 gains, N seeded random gain vectors in the default bounds}.
+First spec_reference.py's own analytic self-test (hand-computed PID sequences with anti-windup,
+closed-form backstepping and ADRC loops, the ADRC observer's steady state, the sensor model);
+a failure there fails this check.  Then the cases:
+  the four canonical scenarios x {zoh, continuous} x every controller x {a fixed gain vector
+  (the paper's Table 3 gains for smc/stsmc/astsmc; for pid, backstepping and adrc a sensible
+  vector inside the default box, FIXED_GAINS below), and N seeded random vectors in the default
+  box for smc/stsmc/astsmc and for the new laws};
+  and three sensor scenarios (zoh only, docs/model.md §4): paper-load with a 12-bit encoder's
+  quantum, hardware-robust with a 2-sample delay, paper-nominal with both; every controller at
+  its fixed gains.  --no-sensor leaves these out.
 
 Each case is classified per docs/model.md §9.3 with the reference alone:
   insensitive  neither reassociating the RK4 sum nor a one-ulp upward nudge of any single gain
@@ -13,8 +22,10 @@ Each case is classified per docs/model.md §9.3 with the reference alone:
                with the same divergence flag and the same null pattern;
   sensitive    only the divergence flag must match and the cost must agree to 5% relative.
 Prints one line per case, the elapsed time, and finally `N passed, M failed`; exit 0 iff M == 0.
+Cases run in --jobs processes (default 2), printed in a fixed order.
 """
 import argparse
+import concurrent.futures
 import json
 import math
 import os
@@ -28,7 +39,20 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import spec_reference as ref  # noqa: E402
 
 SCENARIOS = ("paper-nominal", "paper-load", "tracking", "hardware-robust")
-CONTROLLERS = ("smc", "stsmc", "astsmc")
+CONTROLLERS = ("smc", "stsmc", "astsmc", "pid", "backstepping", "adrc")
+# Fixed gain vectors: the paper's for the sliding laws; for the new laws values a control
+# engineer would try first, inside each default box: PID and backstepping that saturate the 6 V
+# of hardware-robust early in the step (so the anti-windup and the clip are exercised), and an
+# ADRC whose observer (wo*h = 0.3 at 200 Hz) is stable in every scenario.
+FIXED_GAINS = dict(ref.PAPER_GAINS)
+FIXED_GAINS.update({"pid": [40.0, 20.0, 4.0], "backstepping": [8.0, 15.0], "adrc": [12.0, 60.0]})
+# The sensor scenarios (docs/model.md §4): base scenario and its `sensor` object.
+# 2*pi/4096 = 0.0015339807878856412 rad: a 12-bit encoder.
+SENSOR_CASES = (
+    ("paper-load", {"quantization": 0.0015339807878856412}),
+    ("hardware-robust", {"delay": 2}),
+    ("paper-nominal", {"quantization": 0.001, "delay": 3}),
+)
 MODES = ("zoh", "continuous")
 SENS_TOL = 1e-9     # docs/model.md §9.3 classification threshold
 TIGHT_TOL = 1e-6    # insensitive cases
@@ -118,11 +142,31 @@ def compare(expect, got, sensitive):
 
 
 def gain_vectors(controller, cases, rng):
-    """Paper gains first, then `cases` uniform draws inside the default bounds."""
-    out = [list(ref.PAPER_GAINS[controller])]
+    """The fixed gains first, then `cases` uniform draws inside the default bounds."""
+    out = [list(FIXED_GAINS[controller])]
     for _ in range(cases):
         out.append([rng.uniform(lo, hi) for lo, hi in ref.DEFAULT_BOUNDS[controller]])
     return out
+
+
+def run_case(case):
+    """One case: the reference, its sensitivity class, the binary, the comparison."""
+    label, sc, path, controller, gains, exe, verbose = case
+    expect = ref.evaluate(sc, controller, gains)
+    sens, why = is_sensitive(sc, controller, gains, expect["cost"])
+    got, err = run_binary(exe, controller, gains, path)
+    if got is None:
+        ok, worst, problems = False, math.inf, [err]
+    else:
+        ok, worst, problems = compare(expect, got, sens)
+    cls = "sensitive" if sens else "insensitive"
+    if sens and verbose:
+        cls += "(%s)" % why
+    lines = ["%-22s %-12s [%s] %-11s maxrel=%.3e %s" % (
+        label, controller, ",".join(repr(g) for g in gains), cls, worst,
+        "PASS" if ok else "FAIL")]
+    lines += ["    " + p for p in problems]
+    return ok, lines
 
 
 def main(argv=None):
@@ -131,53 +175,78 @@ def main(argv=None):
     ap.add_argument("--scenarios", required=True, help="directory holding NAME.json")
     ap.add_argument("--cases", type=int, default=1, help="random gain vectors per controller")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--no-sensor", action="store_true", help="leave out the sensor scenarios")
     ap.add_argument("--verbose", action="store_true", help="print the reason for sensitivity")
     a = ap.parse_args(argv)
     if not os.path.isfile(a.simulate):
         print("check_simulate: --simulate %s: no such file" % a.simulate, file=sys.stderr)
         return 2
+    if a.jobs < 1:
+        print("check_simulate: --jobs %d: must be >= 1" % a.jobs, file=sys.stderr)
+        return 2
     start = time.time()
+    fails = ref.self_test()
+    print("self-test of spec_reference.py: %d failed" % len(fails))
     rng = random.Random(a.seed)
-    # Draw every controller's vectors up front so a case's gains do not depend on the order
-    # the loops below run in.
+    # Draw the sliding laws' vectors first and in the order of the earlier three-controller
+    # check, so its cases stay the same; a case's gains do not depend on the order of the loops.
     vectors = {c: gain_vectors(c, a.cases, rng) for c in CONTROLLERS}
-    passed = failed = 0
+    raws = {}
+    for name in SCENARIOS:
+        src = os.path.join(a.scenarios, name + ".json")
+        try:
+            with open(src) as f:
+                raws[name] = json.load(f)
+        except (OSError, ValueError) as exc:
+            print("check_simulate: --scenarios %s: %s" % (src, exc), file=sys.stderr)
+            return 2
+    passed, failed = 0, len(fails)
     with tempfile.TemporaryDirectory(prefix="check_simulate_") as tmp:
+        def scenario_file(label, doc):
+            path = os.path.join(tmp, label + ".json")
+            with open(path, "w") as f:
+                json.dump(doc, f, indent=1)      # floats written with repr: exact round trip
+            return path
+
+        cases = []
         for name in SCENARIOS:
-            src = os.path.join(a.scenarios, name + ".json")
-            try:
-                with open(src) as f:
-                    raw = json.load(f)
-            except (OSError, ValueError) as exc:
-                print("check_simulate: --scenarios %s: %s" % (src, exc), file=sys.stderr)
-                return 2
             for mode in MODES:
-                doc = dict(raw)
-                doc["mode"] = mode           # key order (and so the cost order) is preserved
-                path = os.path.join(tmp, "%s-%s.json" % (name, mode))
-                with open(path, "w") as f:
-                    json.dump(doc, f, indent=1)  # floats written with repr: exact round trip
+                doc = dict(raws[name])
+                doc["mode"] = mode               # key order (and so the cost order) is preserved
+                label = "%s %s" % (name, mode)
+                path = scenario_file("%s-%s" % (name, mode), doc)
                 sc = ref.load_scenario(doc)
                 for controller in CONTROLLERS:
                     for gains in vectors[controller]:
-                        expect = ref.evaluate(sc, controller, gains)
-                        sens, why = is_sensitive(sc, controller, gains, expect["cost"])
-                        got, err = run_binary(a.simulate, controller, gains, path)
-                        if got is None:
-                            ok, worst, problems = False, math.inf, [err]
-                        else:
-                            ok, worst, problems = compare(expect, got, sens)
-                        passed += ok
-                        failed += not ok
-                        cls = "sensitive" if sens else "insensitive"
-                        if sens and a.verbose:
-                            cls += "(%s)" % why
-                        print("%-15s %-6s %-10s [%s] %-11s maxrel=%.3e %s" % (
-                            name, controller, mode, ",".join(repr(g) for g in gains), cls,
-                            worst, "PASS" if ok else "FAIL"), flush=True)
-                        for p in problems:
-                            print("    " + p)
-    print("elapsed %.1f s" % (time.time() - start))
+                        cases.append((label, sc, path, controller, gains, a.simulate, a.verbose))
+        if not a.no_sensor:
+            for i, (name, sensor) in enumerate(SENSOR_CASES):
+                doc = dict(raws[name])
+                doc["mode"] = "zoh"
+                doc["sensor"] = sensor
+                label = "%s %s" % (name, ",".join("%s=%g" % kv for kv in sensor.items()))
+                path = scenario_file("sensor-%d" % i, doc)
+                sc = ref.load_scenario(doc)
+                for controller in CONTROLLERS:
+                    cases.append((label, sc, path, controller, list(FIXED_GAINS[controller]),
+                                  a.simulate, a.verbose))
+        if a.jobs == 1:
+            results = map(run_case, cases)
+            pool = None
+        else:
+            pool = concurrent.futures.ProcessPoolExecutor(max_workers=a.jobs)
+            results = pool.map(run_case, cases)
+        try:
+            for ok, lines in results:
+                passed += ok
+                failed += not ok
+                for line in lines:
+                    print(line, flush=True)
+        finally:
+            if pool is not None:
+                pool.shutdown()
+    print("elapsed %.1f s, %d cases" % (time.time() - start, len(cases)))
     print("%d passed, %d failed" % (passed, failed))
     return 0 if failed == 0 else 1
 
