@@ -88,9 +88,9 @@ def load_scenario(src, mode=None):
         "plant_variants": list(raw.get("plant_variants") or []),
         "aggregate": raw.get("aggregate") or "mean",
         "cost": dict(raw.get("cost") or {"itae": 1}),
-        # absent, 0 or null: a perfect sensor
+        # absent (or quantum 0 and delay 0): a perfect sensor; any `sensor` key is for zoh only
         "sensor": {"quantization": float(sensor.get("quantization") or 0.0),
-                   "delay": int(sensor.get("delay") or 0)},
+                   "delay": int(sensor.get("delay") or 0), "present": "sensor" in raw},
     }
 
 
@@ -308,7 +308,7 @@ def rollout(sc, controller, gains, factors=None, reassociate=False, trace=None):
     continuous = sc["mode"] == "continuous"
     quant, delay = sc["sensor"]["quantization"], sc["sensor"]["delay"]
     sensed = quant > 0 or delay > 0
-    if sensed and continuous:
+    if sc["sensor"]["present"] and continuous:
         raise ValueError("sensor: only for zoh mode")
     th, om = sc["initial"]["theta"], sc["initial"]["omega"]
     isfinite = math.isfinite
@@ -673,7 +673,7 @@ def self_test(verbose=False):
                               sensor={"quantization": 0, "delay": 0}), ctrl, g)
         check("sensor: quantum 0 and delay 0 change nothing (%s)" % ctrl, a == b)
     try:
-        rollout(_scenario(mode="continuous", sensor={"delay": 1}), "pid", [1.0, 1.0, 1.0])
+        rollout(_scenario(mode="continuous", sensor={"delay": 0}), "pid", [1.0, 1.0, 1.0])
         check("sensor: refused in continuous mode", False)
     except ValueError:
         check("sensor: refused in continuous mode", True)
@@ -699,8 +699,7 @@ def main(argv=None):
     if len(gains) != len(GAIN_NAMES[a.controller]):
         ap.error("--gains: %s takes %d gains" % (a.controller, len(GAIN_NAMES[a.controller])))
     sc = load_scenario(a.scenario, a.mode)
-    sensor = sc["sensor"]
-    if sc["mode"] == "continuous" and (sensor["quantization"] > 0 or sensor["delay"] > 0):
+    if sc["mode"] == "continuous" and sc["sensor"]["present"]:
         ap.error("--scenario: %s: sensor: only for zoh mode" % a.scenario)
     r = evaluate(sc, a.controller, gains, a.reassociate)
     out = {"controller": a.controller, "gains": gains, "scenario": sc["name"]}
