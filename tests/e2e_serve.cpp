@@ -151,6 +151,49 @@ TEST(Serve, ResultAndHistoryEqualTunerJson) {
     EXPECT_EQ(server.stop(), 0);
 }
 
+// Issue 14: the service lists every law of the registry (names, gains and boxes as the issue
+// states them) and tunes the new ones as `tuner` does.
+TEST(Serve, ListsEveryControllerAndTunesTheNewLawsAsTheCliDoes) {
+    TempDir tmp;
+    Server server(tmp.dir, {"--db", tmp.path("jobs.db"), "--workers", "2"});
+    Client c(server.port());
+    const json listed = c.get("/v1/controllers").json()["controllers"];
+    ASSERT_TRUE(listed.is_array());
+    std::vector<std::string> names;
+    for (const auto& x : listed) names.push_back(x["name"]);
+    EXPECT_EQ(names,
+              (std::vector<std::string>{"smc", "stsmc", "astsmc", "pid", "backstepping", "adrc"}));
+    for (const auto& x : listed) {
+        if (x["name"] == "pid") {
+            EXPECT_EQ(x["gain_names"], json::parse(R"(["kp","ki","kd"])"));
+            EXPECT_EQ(x["lower"], json::parse("[0, 0, 0]"));
+            EXPECT_EQ(x["upper"], json::parse("[100, 200, 20]"));
+        } else if (x["name"] == "backstepping") {
+            EXPECT_EQ(x["gain_names"], json::parse(R"(["c1","c2"])"));
+            EXPECT_EQ(x["lower"], json::parse("[0.1, 0.1]"));
+            EXPECT_EQ(x["upper"], json::parse("[20, 50]"));
+        } else if (x["name"] == "adrc") {
+            EXPECT_EQ(x["gain_names"], json::parse(R"(["wc","wo"])"));
+            EXPECT_EQ(x["lower"], json::parse("[1, 5]"));
+            EXPECT_EQ(x["upper"], json::parse("[60, 400]"));
+        }
+    }
+    for (const char* law : {"pid", "backstepping", "adrc"}) {
+        SCOPED_TRACE(law);
+        const std::int64_t id =
+            submit(c, {{"controller", law}, {"algo", "pso"}, {"seed", 4}, {"max_evals", 60}});
+        const json job = c.wait_job(id);
+        ASSERT_EQ(job.value("status", ""), "done") << job.dump();
+        int rc = 0;
+        const json cli = json::parse(run_tuner(
+            {"--controller", law, "--algo", "pso", "--seed", "4", "--max-evals", "60", "--json"},
+            &rc));
+        ASSERT_EQ(rc, 0);
+        EXPECT_EQ(comparable(job["result"]), comparable(cli));
+    }
+    EXPECT_EQ(server.stop(), 0);
+}
+
 TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
     TempDir tmp;
     Server server(tmp.dir, {"--db", tmp.path("jobs.db")});
