@@ -21,7 +21,8 @@ option(TUNER_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see sc
 
 # docs/model.md §9.1: no FMA contraction, so results do not depend on -march or the machine.
 # -fno-tree-slp-vectorize: GCC 12.2 miscompiles vector initialiser lists at -O3 with AVX-512
-# (see tests/test_gcc_slp_hazard.cpp); it costs nothing measurable on the scalar rollout.
+# ({0.1, 0.1, 0.1, 0.0} became four 0.1s; the astsmc default-bounds check in
+# tests/test_controller.cpp would catch it); it costs nothing measurable on the scalar rollout.
 add_compile_options(-Wall -Wextra -Wpedantic -ffp-contract=off -fno-tree-slp-vectorize)
 if(TUNER_WERROR)
   add_compile_options(-Werror)
