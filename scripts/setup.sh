@@ -14,6 +14,8 @@ packages=(
   # the fuzz targets (scripts/fuzz.sh): clang and its libFuzzer runtime; the sanitizer builds
   # (scripts/sanitize.sh) use gcc's ASan/UBSan/TSan runtimes, which build-essential brings
   clang libclang-rt-14-dev
+  # the style checks: .ci/run's clang-format check of every C++ file, and .clang-tidy
+  clang-format clang-tidy
   # the optional MPI build (-DWITH_MPI=ON; README "Running on a cluster with MPI"), which CI tests
   libopenmpi-dev openmpi-bin
 )
