@@ -89,8 +89,9 @@ int main(int argc, char** argv) {
                     run.runs.size(), run.wall_time_s);
 
         if (!o.write_baseline.empty()) {
-            write_output_flag("--write-baseline", o.write_baseline,
-                              baseline_json(run, o.tolerance.value_or(0.05)).dump(2) + "\n");
+            write_output_flag(
+                "--write-baseline", o.write_baseline,
+                baseline_json(run, o.tolerance.value_or(kDefaultBaselineTolerance)).dump(2) + "\n");
             std::printf("baseline written: %s\n", o.write_baseline.c_str());
         }
         int rc = kExitOk;

@@ -24,6 +24,7 @@ namespace {
 #define PENDULUM_BATCH_WIDTH 8
 #endif
 constexpr int kWidth = PENDULUM_BATCH_WIDTH;
+static_assert(kWidth >= 1 && kWidth <= kMaxBatchWidth, "PENDULUM_BATCH_WIDTH above kMaxBatchWidth");
 using L = simd::Lanes<kWidth>;
 
 // Every law of the registry, in both modes (and zoh with a sensor), from one template each.

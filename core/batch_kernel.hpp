@@ -7,6 +7,11 @@
 
 namespace pendulum {
 
+// The widest kernel (AVX-512, 16 lanes: two zmm registers per value). Callers keep one group's
+// lanes and results on the stack in arrays of this size; every kernel is checked against it at
+// compile time (core/batch_kernel.cpp).
+inline constexpr int kMaxBatchWidth = 16;
+
 struct BatchKernel {
     int width;  // lanes per call
     // Rolls out exactly `width` lanes of the law `kind`, in the setup's mode (docs/model.md §5);

@@ -40,9 +40,6 @@ BatchKernel kernel_for(SimdTarget target) {
     return batch_kernel_generic();
 }
 
-// Room on the stack for the lanes of the widest kernel.
-constexpr int kMaxWidth = 16;
-
 }  // namespace
 
 std::string_view simd_target_name(SimdTarget target) {
@@ -82,10 +79,11 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
         throw std::invalid_argument("rollout_batch: one result per job");
     const BatchKernel kernel = kernel_for(target);
     const std::size_t width = static_cast<std::size_t>(kernel.width);
-    if (width > kMaxWidth) throw std::logic_error("rollout_batch: kernel wider than kMaxWidth");
+    if (width > kMaxBatchWidth)
+        throw std::logic_error("rollout_batch: kernel wider than kMaxBatchWidth");
     const RolloutProblem problem(scenario, wanted);
-    LaneSpec lanes[kMaxWidth];
-    LaneOutcome outcomes[kMaxWidth];
+    LaneSpec lanes[kMaxBatchWidth];
+    LaneOutcome outcomes[kMaxBatchWidth];
     const RolloutSetup& setup = problem.setup();
     std::vector<double> ring;  // the sensor's delay line, one for every group in turn
     if (setup.sensed && setup.delay > 0)

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/batch_kernel.hpp"
 #include "core/batch_rollout.hpp"
 #include "core/simulator.hpp"
 

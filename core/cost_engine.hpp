@@ -81,8 +81,6 @@ class CostEngine {
     SimdTarget simd_target_;
     std::atomic<std::uint64_t> evaluations_{0};
     const std::atomic<bool>* cancel_ = nullptr;
-
-    static constexpr int kMaxBatchWidth = 16;  // room for one group's results on the stack
 };
 
 }  // namespace pendulum

@@ -10,7 +10,7 @@ struct NloptOptions {
     double initial_step_fraction = 0.1;  // initial step = fraction·(ub − lb), per variable
     double xtol_rel = 1e-8;              // ends one local run; the next restart follows
     double ftol_rel = 1e-10;
-    std::uint64_t default_max_evals = 3000;  // same as the paper's PSO budget
+    std::uint64_t default_max_evals = kPaperBudget;  // same as the paper's PSO budget
 };
 
 // Local methods (LN_*) restart from seeded random points until the budget is spent; the first

@@ -38,6 +38,10 @@ struct Problem {
     void validate() const;
 };
 
+// The paper's PSO budget, 30 particles × 100 iterations: the default budget of every method
+// that has no own (NLopt), of a comparison suite and of `tuner reproduce`.
+inline constexpr std::uint64_t kPaperBudget = 3000;
+
 // Stopping rules shared by every algorithm (docs/optimisation.md §2).
 struct Budget {
     std::optional<std::uint64_t> max_evals;  // hard cap; default: the algorithm's own

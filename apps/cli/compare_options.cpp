@@ -13,7 +13,7 @@ void add_compare_options(CLI::App& app, CompareOptions& o) {
     app.add_option("--threads", o.threads, "runs at once (0: all cores)")
         ->capture_default_str()
         ->check(whole_number())
-        ->check(CLI::Range(0, 4096));
+        ->check(CLI::Range(0, kMaxThreads));
     app.add_option("--time-limit", o.time_limit, "override the suite's time limit (s)");
     app.add_option("--seeds", o.seeds, "override the suite's seeds with 1..N")
         ->check(whole_number());
@@ -22,7 +22,9 @@ void add_compare_options(CLI::App& app, CompareOptions& o) {
     app.add_option("--baseline", o.baseline,
                    "fail (exit 4) when a median final cost is worse than this baseline's");
     app.add_option("--tolerance", o.tolerance,
-                   "relative tolerance for --baseline (default: the baseline file's, else 0.05)");
+                   fmt::format("relative tolerance for --baseline (default: the baseline "
+                               "file's, else {:g})",
+                               kDefaultBaselineTolerance));
     app.add_option("--write-baseline", o.write_baseline,
                    "record the medians of this run as a baseline file");
     app.add_flag("--quiet", o.quiet, "do not print the summary");
@@ -41,9 +43,7 @@ void apply_compare_overrides(const CompareOptions& o, Suite& suite) {
         if (static_cast<std::uint64_t>(*o.seeds) > kMaxSuiteSeeds)
             throw UsageError("--seeds",
                              fmt::format("must be at most {}, got {}", kMaxSuiteSeeds, *o.seeds));
-        suite.seeds.clear();
-        for (std::uint64_t k = 1; k <= static_cast<std::uint64_t>(*o.seeds); ++k)
-            suite.seeds.push_back(k);
+        suite.seeds = seeds_1_to(static_cast<std::uint64_t>(*o.seeds));
     }
     if (o.max_evals) {
         if (*o.max_evals < 1)

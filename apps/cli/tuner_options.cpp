@@ -1,5 +1,7 @@
 #include "apps/cli/tuner_options.hpp"
 
+#include <fmt/format.h>
+
 #include "apps/common/app_common.hpp"
 
 namespace pendulum::app {
@@ -21,7 +23,9 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
         ->capture_default_str()
         ->check(whole_number());
     app.add_option("--max-evals", t.max_evals,
-                   "evaluation budget (default: the algorithm's own, 3000 for the paper's PSO)")
+                   fmt::format("evaluation budget (default: the algorithm's own, {} for the "
+                               "paper's PSO)",
+                               opt::kPaperBudget))
         ->check(whole_number(/*saturate=*/true));
     app.add_option("--time-limit", t.time_limit, "seconds after which no new evaluation starts");
     app.add_option("--target", t.target, "stop at the first cost at or below this");
@@ -53,7 +57,7 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
         ->check(CLI::PositiveNumber);
     o.reproduce->add_option("--threads", r.threads, "runs at once (0: all cores)")
         ->capture_default_str()
-        ->check(CLI::Range(0, 4096));
+        ->check(CLI::Range(0, kMaxThreads));
     o.reproduce->add_flag("--quiet", r.quiet, "print only the report's path");
     reject_empty_values(app);
 }

@@ -20,6 +20,9 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;
 
+// The most worker threads (or runs at once) a --threads flag may ask for; 0 means all cores.
+inline constexpr int kMaxThreads = 4096;
+
 // A bad flag or bad input given through a flag. Printed as "PROG: error: FLAG: MESSAGE".
 class UsageError : public std::runtime_error {
   public:

@@ -82,10 +82,7 @@ std::string fmt_opt(std::optional<double> x, const char* spec = "{:.4g}") {
 
 // The run with the median final cost among a problem's seeds (lower middle for an even count).
 const RunRecord* median_run(const SuiteRun& run, std::size_t problem, std::size_t algorithm) {
-    std::vector<const RunRecord*> rs;
-    for (const auto& r : run.runs)
-        if (r.problem == problem && r.algorithm == algorithm && !r.result.history.empty())
-            rs.push_back(&r);
+    std::vector<const RunRecord*> rs = runs_of(run, problem, algorithm);
     if (rs.empty()) return nullptr;
     std::stable_sort(rs.begin(), rs.end(),
                      [](auto* a, auto* b) { return a->result.best_cost < b->result.best_cost; });
@@ -130,7 +127,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         }
     suite.algorithms = {"pso:paper", "pso:clerc"};
     suite.reference = "pso:paper";
-    for (std::uint64_t s = 1; s <= o.seeds; ++s) suite.seeds.push_back(s);
+    suite.seeds = seeds_1_to(o.seeds);
     suite.max_evals = o.max_evals;
     const SuiteRun run = run_suite(suite, o.threads, cancel, !o.quiet);
 
@@ -163,10 +160,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     for (std::size_t ci = 0; ci < nc; ++ci) {
         const ControllerKind c = kControllers[ci];
         auto spread = [&](std::size_t p) {
-            std::vector<double> v;
-            for (const auto& r : run.runs)
-                if (r.problem == p && r.algorithm == 0 && !r.result.history.empty())
-                    v.push_back(r.result.best_cost);
+            const std::vector<double> v = final_costs(runs_of(run, p, 0));
             if (v.empty()) return std::string("–");
             return fmt::format("{:.4g} – {:.4g}", *std::min_element(v.begin(), v.end()),
                                *std::max_element(v.begin(), v.end()));
@@ -247,11 +241,8 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         "|\n|---|---|---|---|\n";
     auto wtable = nlohmann::ordered_json::array();
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
-        std::vector<double> a, b;
-        for (const auto& r : run.runs) {
-            if (r.problem != p || r.result.history.empty()) continue;
-            (r.algorithm == 0 ? a : b).push_back(r.result.best_cost);
-        }
+        const std::vector<double> a = final_costs(runs_of(run, p, 0)),
+                                  b = final_costs(runs_of(run, p, 1));
         if (a.empty() || b.empty()) continue;
         const double pval = opt::stats::mann_whitney_u(a, b).p_two_sided;
         md += fmt::format("| {} | {:.5g} | {:.5g} | {:.3g} |\n", suite.problems[p].id,
@@ -274,9 +265,7 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
                                   opt::history_csv(r.result));
     // cost against iteration: median and min-max over seeds, per controller and scenario
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
-        std::vector<const RunRecord*> rs;
-        for (const auto& r : run.runs)
-            if (r.problem == p && r.algorithm == 0 && !r.result.history.empty()) rs.push_back(&r);
+        const std::vector<const RunRecord*> rs = runs_of(run, p, 0);
         std::string csv = "iteration,median,min,max\n";
         std::size_t rows = 0;
         for (const auto* r : rs) rows = std::max(rows, r->result.history.size());

@@ -4,12 +4,14 @@
 #include <atomic>
 #include <string>
 
+#include "optimizers/optimizer.hpp"
+
 namespace pendulum::app {
 
 struct ReproduceOptions {
     std::string out_dir = "reproduce-out";
     std::size_t seeds = 5;
-    std::uint64_t max_evals = 3000;  // the paper's 30 × 100
+    std::uint64_t max_evals = opt::kPaperBudget;  // the paper's 30 × 100
     int threads = 0;
     bool quiet = false;
 };

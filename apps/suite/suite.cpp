@@ -83,6 +83,12 @@ std::optional<double> lookup_best_known(const std::string& scenario_name, Contro
     return found;
 }
 
+std::vector<std::uint64_t> seeds_1_to(std::uint64_t n) {
+    std::vector<std::uint64_t> seeds(n);
+    for (std::uint64_t k = 0; k < n; ++k) seeds[k] = k + 1;
+    return seeds;
+}
+
 Suite load_suite(const std::string& path) {
     const Json root = parse_strict_json(read_text_file(path, "suite file"), path);
     ObjectReader r(root, "", path);
@@ -163,10 +169,10 @@ Suite load_suite(const std::string& path) {
             if (n == 0) r.fail("seeds", "must be at least 1");
             if (n > kMaxSuiteSeeds)
                 r.fail("seeds", fmt::format("must be at most {}, got {}", kMaxSuiteSeeds, n));
-            for (std::uint64_t k = 1; k <= n; ++k) s.seeds.push_back(k);
+            s.seeds = seeds_1_to(n);
         }
     } else {
-        for (std::uint64_t k = 1; k <= 15; ++k) s.seeds.push_back(k);
+        s.seeds = seeds_1_to(kDefaultSuiteSeeds);
     }
     if (r.has("max_evals")) {
         s.max_evals = read_count(r, r.at("max_evals"), "max_evals");
@@ -318,6 +324,22 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
 // ---------------------------------------------------------------------------------------------
 // Statistics
 
+std::vector<const RunRecord*> runs_of(const SuiteRun& run, std::size_t problem,
+                                      std::size_t algorithm) {
+    std::vector<const RunRecord*> out;
+    for (const auto& r : run.runs)
+        if (r.problem == problem && r.algorithm == algorithm && !r.result.history.empty())
+            out.push_back(&r);
+    return out;
+}
+
+std::vector<double> final_costs(const std::vector<const RunRecord*>& runs) {
+    std::vector<double> v;
+    v.reserve(runs.size());
+    for (const auto* r : runs) v.push_back(r->result.best_cost);
+    return v;
+}
+
 namespace {
 
 std::string sanitize(const std::string& s) { return file_name_part(s); }
@@ -326,19 +348,6 @@ std::string fmt_cost(double x) {
     return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("inf");
 }
 std::string pct(double off) { return fmt::format("{:g}%", off * 100); }
-
-std::vector<const RunRecord*> runs_of(const SuiteRun& run, std::size_t p, std::size_t a) {
-    std::vector<const RunRecord*> out;
-    for (const auto& r : run.runs)
-        if (r.problem == p && r.algorithm == a && !r.result.history.empty()) out.push_back(&r);
-    return out;
-}
-
-std::vector<double> final_costs(const std::vector<const RunRecord*>& runs) {
-    std::vector<double> v;
-    for (const auto* r : runs) v.push_back(r->result.best_cost);
-    return v;
-}
 
 nlohmann::ordered_json number_or_null(double x) {
     return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
@@ -758,7 +767,8 @@ std::vector<std::string> check_baseline(const SuiteRun& run, const std::string& 
         parse_strict_json(read_text_file(baseline_path, "baseline file"), baseline_path);
     ObjectReader r(base, "", baseline_path);
     r.allow_only({"suite", "max_evals", "seeds", "tolerance", "medians"});
-    const double tol = tolerance_override.value_or(r.number("tolerance").value_or(0.05));
+    const double tol =
+        tolerance_override.value_or(r.number("tolerance").value_or(kDefaultBaselineTolerance));
     if (!r.has("medians")) r.fail("medians", "is required");
     ObjectReader mr(r.at("medians"), "medians", baseline_path);
     const auto current = baseline_json(run, tol)["medians"];

@@ -33,6 +33,13 @@ std::optional<double> lookup_best_known(const std::string& scenario_name, Contro
 // The most seeds a suite may ask for (as "seeds": N or compare --seeds N): beyond any statistics
 // a comparison needs, and small enough that the seed list itself is never a memory problem.
 inline constexpr std::uint64_t kMaxSuiteSeeds = 100000;
+// Seeds 1..n: a suite's "seeds": n, compare --seeds n, tuner reproduce --seeds n.
+std::vector<std::uint64_t> seeds_1_to(std::uint64_t n);
+// What a suite runs when it names no seeds.
+inline constexpr std::uint64_t kDefaultSuiteSeeds = 15;
+// A baseline's tolerance when neither the baseline file nor --tolerance gives one: a median
+// final cost may be 5 % worse than the baseline's.
+inline constexpr double kDefaultBaselineTolerance = 0.05;
 
 struct Suite {
     std::string name, description, source;
@@ -40,7 +47,7 @@ struct Suite {
     std::vector<std::string> algorithms;
     std::string reference;  // the algorithm the rank tests compare against
     std::vector<std::uint64_t> seeds;
-    std::uint64_t max_evals = 3000;
+    std::uint64_t max_evals = opt::kPaperBudget;
     std::optional<double> run_time_limit;  // s, per run
     std::optional<double> time_limit;      // s, the whole suite
     // Relative to the problem's best known cost (data/best_known.json), else to the best found.
@@ -83,6 +90,12 @@ struct RunSharing {
 };
 SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel,
                    bool show_progress, const RunSharing& sharing = {});
+
+// The runs of (problem, algorithm) that made at least one evaluation, in seed order, and their
+// final costs: what every statistic of a suite is computed over.
+std::vector<const RunRecord*> runs_of(const SuiteRun& run, std::size_t problem,
+                                      std::size_t algorithm);
+std::vector<double> final_costs(const std::vector<const RunRecord*>& runs);
 
 struct Summary {
     nlohmann::ordered_json json;

@@ -103,9 +103,9 @@ TuneRequest build_tune_request(const TuneFlags& f) {
         return static_cast<std::uint64_t>(*v);
     };
     if (f.seed < 0) throw UsageError("--seed", fmt::format("must be >= 0, got {}", f.seed));
-    if (f.threads < 0 || f.threads > 4096)
-        throw UsageError("--threads",
-                         fmt::format("must be 0 (all cores) to 4096, got {}", f.threads));
+    if (f.threads < 0 || f.threads > kMaxThreads)
+        throw UsageError("--threads", fmt::format("must be 0 (all cores) to {}, got {}",
+                                                  kMaxThreads, f.threads));
     const auto max_evals = positive("--max-evals", f.max_evals);
     const auto swarm = positive("--swarm", f.swarm);
     // A swarm is held in memory (positions, velocities, bests): cap it well above any real use
