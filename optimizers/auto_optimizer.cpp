@@ -45,12 +45,12 @@ class Normal {
 
 // A view of the box as the unit cube: per gain linear, or logarithmic for a box that spans
 // decades (x = (lo + s)·r^u − s with r = (hi + s)/(lo + s); s > 0 only when lo is 0 or nearly,
-// putting the floor of the log scale at 1e-6 of hi).
+// putting the floor of the log scale at log_floor·hi).
 struct View {
     std::vector<double> lo, hi, shift, ratio_log;
     std::vector<bool> log;
 
-    View(const Problem& p, bool use_log, double log_span) {
+    View(const Problem& p, bool use_log, double log_span, double log_floor) {
         const std::size_t d = p.dimension();
         lo = p.lower;
         hi = p.upper;
@@ -59,7 +59,7 @@ struct View {
         log.assign(d, false);
         for (std::size_t j = 0; j < d; ++j) {
             if (!use_log || !(lo[j] >= 0) || !(hi[j] >= log_span * lo[j])) continue;
-            shift[j] = std::max(0.0, 1e-6 * hi[j] - lo[j]);
+            shift[j] = std::max(0.0, log_floor * hi[j] - lo[j]);
             ratio_log[j] = std::log((hi[j] + shift[j]) / (lo[j] + shift[j]));
             log[j] = true;
         }
@@ -322,8 +322,16 @@ std::vector<double> latin_hypercube(std::size_t n, std::size_t d, Rng& rng) {
 AutoOptimizer::AutoOptimizer(AutoOptions options) : options_(options) {
     if (!(options_.screen_fraction >= 0 && options_.screen_fraction < 1) ||
         !(options_.polish_fraction >= 0 && options_.polish_fraction < 1) ||
-        !(options_.screen_fraction + options_.polish_fraction < 1))
-        throw AlgorithmError("auto: screening and polish shares must be in [0, 1) and sum below 1");
+        !(options_.screen_fraction + options_.polish_fraction < 1) ||
+        !(options_.sample_fraction >= 0 && options_.sample_fraction <= options_.polish_fraction) ||
+        !(options_.screen_face_share >= 0 && options_.screen_face_share <= 1))
+        throw AlgorithmError(
+            "auto: screening and polish shares must be in [0, 1) and sum below 1, the sampling "
+            "share at most the polish share, the face share in [0, 1]");
+    if (!(options_.sample_min_step > 0 && options_.sample_min_step <= options_.sample_max_step))
+        throw AlgorithmError("auto: sampling steps must satisfy 0 < min <= max");
+    if (!(options_.log_floor > 0 && options_.log_floor < 1))
+        throw AlgorithmError("auto: log_floor must be in (0, 1)");
     if (options_.min_population < 4) throw AlgorithmError("auto: population must be at least 4");
 }
 
@@ -337,12 +345,14 @@ void AutoOptimizer::run(Session& session) const {
     Rng rng(session.seed() ^ 0xA0761D6478BD642FULL);
 
     std::vector<View> views;
-    views.emplace_back(problem, true, o.log_span);
-    if (views[0].any_log()) views.emplace_back(problem, false, o.log_span);
+    views.emplace_back(problem, true, o.log_span, o.log_floor);
+    if (o.linear_view && views[0].any_log())
+        views.emplace_back(problem, false, o.log_span, o.log_floor);
     std::vector<Point> archive;
     archive.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(budget, 1u << 20)));
 
-    // 1. Screening: a Latin hypercube in each view (and the start point, if one was given).
+    // 1. Screening: a Latin hypercube in each view, a share of it on the faces (and the start
+    // point, if one was given).
     const std::uint64_t screen_end =
         session.evaluations() +
         std::min<std::uint64_t>(
@@ -359,7 +369,15 @@ void AutoOptimizer::run(Session& session) const {
         const std::size_t per_view = (total - x.size() / d) / views.size();
         for (std::size_t v = 0; v < views.size(); ++v) {
             const std::size_t m = v + 1 == views.size() ? total - x.size() / d : per_view;
-            const auto u = latin_hypercube(m, d, rng);
+            auto u = latin_hypercube(m, d, rng);
+            // A share of the points is moved onto a face of the box: one random gain to its
+            // lower or upper bound (a tuned gain often ends as large or small as allowed).
+            for (std::size_t i = 0; i < m; ++i)
+                if (rng.uniform() < o.screen_face_share) {
+                    const auto j = std::min(
+                        d - 1, static_cast<std::size_t>(rng.uniform() * static_cast<double>(d)));
+                    u[i * d + j] = rng.uniform() < 0.5 ? 0.0 : 1.0;
+                }
             for (std::size_t i = 0; i < m; ++i)
                 for (std::size_t j = 0; j < d; ++j) x.push_back(views[v].to_x(j, u[i * d + j]));
         }
@@ -472,19 +490,62 @@ void AutoOptimizer::run(Session& session) const {
         if (stopped || spent == 0) break;
     }
 
-    // 3. Polish: small-step runs from the best point in the view that found it, the step halved
-    // each time, until the budget is spent.
+    // 3. Polish: CMA-ES runs from the best point in the view that found it, the step halved at
+    // each restart, until only the final sampling's share is left.
+    const std::uint64_t sample_end =
+        spender.end() -
+        std::min<std::uint64_t>(spender.left(spender.end()),
+                                static_cast<std::uint64_t>(
+                                    std::floor(o.sample_fraction * static_cast<double>(budget))));
     double step = o.polish_step;
-    while (spender.left(spender.end()) > 0 && !session.should_stop() && !best.x.empty()) {
+    while (spender.left(sample_end) > 0 && !session.should_stop() && !best.x.empty()) {
         std::vector<double> start(d);
         for (std::size_t j = 0; j < d; ++j) start[j] = views[best_view].to_u(j, best.x[j]);
-        CmaRun run(best_view, start, step, lambda0, o);
+        CmaRun run(best_view, start, step, std::max(o.polish_population, lambda0), o);
         std::vector<CmaRun*> one = {&run};
         const bool ok = advance(one, std::numeric_limits<std::uint64_t>::max(), views, normal,
-                                spender, spender.end(), archive);
+                                spender, sample_end, archive);
         if (run.best() < best.f) best = {run.best_x(), run.best()};
         if (!ok || run.evaluations() == 0) break;
         step = std::max(step / 2, 1e-6);
+    }
+
+    // 4. Final sampling around the best point. The cost of a sampled switching controller can be
+    // rugged at every scale (its chattering depends on the exact switching sequence), with the
+    // best values in narrow dips: the rest of the budget samples the neighbourhood at every
+    // scale at once and keeps the best point found.
+    if (best.x.empty()) return;
+    const View& view = views[best_view];
+    std::vector<double> centre(d);
+    for (std::size_t j = 0; j < d; ++j) centre[j] = view.to_u(j, best.x[j]);
+    const double log_min = std::log(o.sample_min_step), log_max = std::log(o.sample_max_step);
+    const std::size_t batch = std::max<std::size_t>(1, o.sample_batch);
+    std::vector<double> x(batch * d), u(batch * d), f(batch);
+    while (spender.left(spender.end()) > 0 && !session.should_stop()) {
+        for (std::size_t k = 0; k < batch; ++k) {
+            const double s = std::exp(log_min + (log_max - log_min) * rng.uniform());
+            std::copy(centre.begin(), centre.end(), u.begin() + static_cast<std::ptrdiff_t>(k * d));
+            if (rng.uniform() < o.sample_one_gain) {
+                const auto j = std::min(
+                    d - 1, static_cast<std::size_t>(rng.uniform() * static_cast<double>(d)));
+                u[k * d + j] += s * normal();
+            } else {
+                for (std::size_t j = 0; j < d; ++j) u[k * d + j] += s * normal();
+            }
+            for (std::size_t j = 0; j < d; ++j) {
+                u[k * d + j] = std::clamp(u[k * d + j], 0.0, 1.0);
+                x[k * d + j] = view.to_x(j, u[k * d + j]);
+            }
+        }
+        const std::size_t done = spender.evaluate(x, f, batch, spender.end());
+        for (std::size_t i = 0; i < done; ++i)
+            if (f[i] < best.f) {
+                best = {std::vector<double>(x.begin() + static_cast<std::ptrdiff_t>(i * d),
+                                            x.begin() + static_cast<std::ptrdiff_t>((i + 1) * d)),
+                        f[i]};
+                std::copy_n(u.begin() + static_cast<std::ptrdiff_t>(i * d), d, centre.begin());
+            }
+        if (done < batch) break;
     }
 }
 

@@ -1,9 +1,9 @@
 #pragma once
-// "auto": the project's own method for tuning boxes (README "The auto method"). A screening
-// sample, then restarted CMA-ES runs with a growing population in two views of the box (linear,
-// and logarithmic for gains whose box spans decades), each started in an unexplored good region
-// of what was seen so far, and a final polish around the best point. Knows nothing of the
-// problem but its box.
+// "auto": the project's own method for tuning boxes (README "The auto method"). In a view of the
+// box that is logarithmic for gains whose box spans decades: a screening sample, then tournaments
+// of CMA-ES runs (successive halving, restarts with a growing population) started in distinct
+// good regions of what was seen so far, a polish by CMA-ES restarts from the best point, and a
+// final sampling around it with steps of every scale. Knows nothing of the problem but its box.
 #include "optimizers/optimizer.hpp"
 
 namespace opt {
@@ -11,8 +11,12 @@ namespace opt {
 struct AutoOptions {
     // Share of the budget spent on the screening sample (at least 4·(d + 1) points).
     double screen_fraction = 0.1;
-    // Share of the budget kept for the final polish.
-    double polish_fraction = 0.1;
+    // Share of the screening points put on a face of the box (one random gain at a bound).
+    double screen_face_share = 0.3;
+    // Share of the budget kept for the end: the polish (CMA-ES restarts from the best point),
+    // of which sample_fraction (of the whole budget) goes to the final sampling around it.
+    double polish_fraction = 0.4;
+    double sample_fraction = 0.2;
     // CMA-ES runs raced side by side in a tournament (fewer when the budget is small).
     std::size_t runs = 8;
     // Population of the first CMA-ES run: max(min_population, 4 + floor(3 ln d)).
@@ -21,11 +25,24 @@ struct AutoOptions {
     double population_growth = 2.0;
     // Initial step of a run, as a fraction of the (transformed) box.
     double initial_step = 0.25;
-    // Initial step of the polish run.
-    double polish_step = 0.02;
+    // Initial step and population of the polish runs (the step halves at each restart).
+    double polish_step = 0.1;
+    std::size_t polish_population = 16;
+    // The final sampling: batches of sample_batch points around the best point, each moved by
+    // a step drawn log-uniformly from [sample_min_step, sample_max_step] (in the cube), along
+    // one random gain (share sample_one_gain) or along all; the best point moves to any better
+    // one.
+    std::size_t sample_batch = 32;
+    double sample_min_step = 1e-9;
+    double sample_max_step = 0.1;
+    double sample_one_gain = 0.5;
     // A gain is searched in log coordinates when its box is [lo, hi] with lo >= 0 and
-    // hi >= log_span · lo (lo = 0 included).
+    // hi >= log_span · lo (lo = 0 included); for lo = 0 (or nearly) the log scale starts at
+    // log_floor · hi.
     double log_span = 100.0;
+    double log_floor = 1e-4;
+    // Also search a linear view of the box (half the screening, every other run).
+    bool linear_view = false;
     // A run ends when its best improved by less than this (relative) over its last
     // 10 + ceil(30 d / lambda) generations, or when its step falls under step_tolerance.
     double stagnation_rel = 1e-5;

@@ -71,19 +71,38 @@ TEST(BestKnown, EveryEntryIsAPointOfItsProblemWithTheRecordedCost) {
         std::nullopt);
 }
 
-TEST(BestKnown, EveryShippedSuiteLoadsAndTheHardwareSuitesUseTheFixedTargets) {
-    // Suites name their scenario files relative to the repository root, as README runs them.
+TEST(BestKnown, EveryShippedSuiteLoadsFromAnyFolderAndTheHardwareSuitesUseTheFixedTargets) {
+    // A suite's relative scenario paths are relative to the suite's folder: loading works from
+    // a working directory that is not the repository root.
     const auto cwd = std::filesystem::current_path();
-    std::filesystem::current_path(kRoot);
-    for (const auto& f : std::filesystem::directory_iterator("benchmarks/suites")) {
+    std::filesystem::current_path(std::filesystem::temp_directory_path());
+    const std::string suites = std::string(kRoot) + "/benchmarks/suites";
+    for (const auto& f : std::filesystem::directory_iterator(suites)) {
         if (f.path().extension() != ".json") continue;
         SCOPED_TRACE(f.path().string());
         EXPECT_NO_THROW(pendulum::app::load_suite(f.path().string()));
     }
-    const auto hw = pendulum::app::load_suite("benchmarks/suites/hardware.json");
+    const auto hw = pendulum::app::load_suite(suites + "/hardware.json");
+    const auto own = pendulum::app::load_suite(suites + "/hardware-own.json");
     std::filesystem::current_path(cwd);
     ASSERT_EQ(hw.problems.size(), 2u);
     for (const auto& p : hw.problems) EXPECT_TRUE(p.best_known.has_value()) << p.id;
+    ASSERT_EQ(own.problems.size(), 4u);
+    EXPECT_EQ(own.problems[0].scenario_path, suites + "/scenarios/hw-sine-tracking.json");
+}
+
+TEST(BestKnown, SuiteScenarioPathsResolveAgainstTheSuitesFolder) {
+    using pendulum::app::suite_scenario_path;
+    EXPECT_EQ(suite_scenario_path("/a/b/suite.json", "s/x.json"), "/a/b/s/x.json");
+    EXPECT_EQ(suite_scenario_path("/a/b/suite.json", "../x.json"), "/a/x.json");
+    EXPECT_EQ(suite_scenario_path("/a/b/suite.json", "./x.json"), "/a/b/x.json");
+    EXPECT_EQ(suite_scenario_path("/a/b/suite.json", "/c/x.json"), "/c/x.json");
+    EXPECT_EQ(suite_scenario_path("rel/suite.json", "x.json"), "rel/x.json");
+    EXPECT_EQ(suite_scenario_path("suite.json", "x.json"), "x.json");
+    // A bare name is a shipped scenario wherever the suite is.
+    const std::string shipped = suite_scenario_path("/a/b/suite.json", "paper-nominal");
+    EXPECT_TRUE(shipped.ends_with("/scenarios/paper-nominal.json")) << shipped;
+    EXPECT_TRUE(std::filesystem::is_regular_file(shipped)) << shipped;
 }
 
 }  // namespace

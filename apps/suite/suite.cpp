@@ -89,6 +89,13 @@ std::vector<std::uint64_t> seeds_1_to(std::uint64_t n) {
     return seeds;
 }
 
+std::string suite_scenario_path(const std::string& suite_path, const std::string& scenario) {
+    if (is_shipped_name(scenario)) return shipped_or_path(Shipped::scenarios, scenario);
+    const std::filesystem::path p(scenario);
+    if (p.is_absolute()) return scenario;
+    return (std::filesystem::path(suite_path).parent_path() / p).lexically_normal().string();
+}
+
 Suite load_suite(const std::string& path) {
     const Json root = parse_strict_json(read_text_file(path, "suite file"), path);
     ObjectReader r(root, "", path);
@@ -111,7 +118,7 @@ Suite load_suite(const std::string& path) {
             parse_controller(pr.required_string("controller"), path, pr.field("controller"));
         const std::string scenario_name = pr.required_string("scenario");
         try {
-            p.scenario_path = shipped_or_path(Shipped::scenarios, scenario_name);
+            p.scenario_path = suite_scenario_path(path, scenario_name);
         } catch (const InputError& e) {
             pr.fail(pr.field("scenario"), e.problem());
         }

@@ -54,9 +54,11 @@ struct Suite {
     std::vector<double> target_offsets = {0.01, 0.05, 0.10};
 };
 
-// Strict, like scenarios: unknown keys are errors naming the field. Scenario names without a
-// path resolve to data/scenarios/NAME.json.
+// Strict, like scenarios: unknown keys are errors naming the field. A problem's scenario is a
+// shipped scenario's name (data/scenarios/NAME.json) or a file; a relative file path is relative
+// to the suite file's folder (suite_scenario_path), so a suite runs from any working directory.
 Suite load_suite(const std::string& path);
+std::string suite_scenario_path(const std::string& suite_path, const std::string& scenario);
 
 enum class RunStatus { finished, suite_time_limit, interrupted, not_run };
 std::string_view run_status_name(RunStatus s);
