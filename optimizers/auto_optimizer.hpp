@@ -47,7 +47,7 @@ struct AutoOptions {
     // 10 + ceil(30 d / lambda) generations, or when its step falls under step_tolerance.
     double stagnation_rel = 1e-5;
     double step_tolerance = 1e-9;
-    std::uint64_t default_max_evals = 3000;
+    std::uint64_t default_max_evals = kPaperBudget;
 };
 
 class AutoOptimizer final : public Optimizer {
