@@ -138,7 +138,10 @@ struct NoSampleObserver {
 template <class Observer>
 inline constexpr bool kObserves = !std::is_same_v<std::remove_cvref_t<Observer>, NoSampleObserver>;
 
+// 11 parameters: the sample's values as the kernel holds them in registers; a struct of them
+// would be built on every sample of the hot path.
 template <class L, class Law, class Observer>
+// NOLINTNEXTLINE(readability-function-size)
 PENDULUM_SIMD_INLINE void observe_sample(Observer& observe, std::int64_t k, double t,
                                          typename L::D th, typename L::D om,
                                          const Measurement<L>& m, const RefSample& r,

@@ -215,7 +215,7 @@ std::vector<std::string> shipped_names(Shipped what) {
 
 std::string shipped_or_path(Shipped what, const std::string& name_or_path) {
     if (!is_shipped_name(name_or_path)) return name_or_path;
-    const std::string file = shipped_dir(what) + "/" + name_or_path + ".json";
+    std::string file = shipped_dir(what) + "/" + name_or_path + ".json";
     std::error_code ec;
     if (std::filesystem::is_regular_file(file, ec)) return file;
     const char* kind = what == Shipped::suites ? "suite" : "scenario";

@@ -26,6 +26,7 @@
 //
 // Everything here lives in the target's inline namespace and calls nothing inline from outside
 // it (core/lanes.hpp on multi-target builds).
+#include <algorithm>
 #include <array>
 #include <string_view>
 
@@ -44,7 +45,7 @@ struct RefSample {
 template <class L, int N>
 struct Packs {
     static constexpr int size = N;
-    typename L::D v[N > 0 ? N : 1];  // one unused pack when N = 0
+    typename L::D v[std::max(N, 1)];  // one unused pack when N = 0
 };
 
 // What the law sees: the measured angle and rate, and the sine of that angle (shared with the
