@@ -99,6 +99,8 @@ std::vector<const RunRecord*> runs_of(const SuiteRun& run, std::size_t problem,
                                       std::size_t algorithm);
 std::vector<double> final_costs(const std::vector<const RunRecord*>& runs);
 
+// summary.json and summary.md: the run's statistics (apps/suite/statistics.hpp, suite_statistics)
+// rendered by statistics_json and statistics_markdown.
 struct Summary {
     nlohmann::ordered_json json;
     std::string markdown;

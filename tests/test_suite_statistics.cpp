@@ -1,0 +1,204 @@
+// The suite's statistics (apps/suite/statistics.hpp) on a hand-made run whose numbers are worked
+// out here by hand, and their two renderings of a hand-made SuiteStats.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "apps/suite/statistics.hpp"
+#include "apps/suite/suite.hpp"
+
+namespace pendulum::app {
+namespace {
+
+RunRecord record(std::size_t algorithm, std::uint64_t seed, double cost,
+                 std::optional<std::uint64_t> hit) {
+    RunRecord r;
+    r.problem = 0;
+    r.algorithm = algorithm;
+    r.seed = seed;
+    r.status = RunStatus::finished;
+    r.result.best_cost = cost;
+    r.result.evaluations = 1000;
+    r.result.wall_time_s = 0.001;  // 1 µs per evaluation
+    r.result.history.push_back({1, 1000, 0.001, cost, {cost}});
+    r.evals_to_target = {hit};
+    return r;
+}
+
+// A is the reference with final costs 1..5, B has 6..10, C made no evaluation (interrupted).
+SuiteRun hand_made_run() {
+    SuiteRun run;
+    run.suite.name = "hand";
+    run.suite.algorithms = {"A", "B", "C"};
+    run.suite.reference = "A";
+    run.suite.seeds = {1, 2, 3, 4, 5};
+    run.suite.target_offsets = {0.1};
+    run.suite.max_evals = 1000;
+    SuiteProblem p;
+    p.id = "paper-nominal/stsmc";
+    p.scenario_path = "data/scenarios/paper-nominal.json";
+    run.suite.problems.push_back(p);
+    for (std::uint64_t s = 1; s <= 5; ++s) {
+        // A reaches the target in its first two runs, at 100 and 200 evaluations
+        const std::optional<std::uint64_t> hit =
+            s == 1 ? std::optional<std::uint64_t>(100)
+                   : (s == 2 ? std::optional<std::uint64_t>(200) : std::nullopt);
+        run.runs.push_back(record(0, s, static_cast<double>(s), hit));
+    }
+    for (std::uint64_t s = 1; s <= 5; ++s)
+        run.runs.push_back(record(1, s, static_cast<double>(s + 5), std::nullopt));
+    for (std::uint64_t s = 1; s <= 5; ++s) {
+        RunRecord r;
+        r.algorithm = 2;
+        r.seed = s;
+        r.status = RunStatus::interrupted;
+        r.evals_to_target = {std::nullopt};
+        run.runs.push_back(r);
+    }
+    run.best_found = {1.0};
+    run.target_base = {1.0};
+    run.targets = {{1.1}};
+    run.wall_time_s = 2.5;
+    run.interrupted = true;
+    return run;
+}
+
+TEST(SuiteStatistics, HandMadeRunGivesTheHandWorkedNumbers) {
+    const SuiteStats st = suite_statistics(hand_made_run());
+    EXPECT_EQ(st.runs, 15u);
+    EXPECT_EQ(st.unfinished_runs, 5u);
+    ASSERT_EQ(st.problems.size(), 1u);
+    const auto& algos = st.problems[0].algorithms;
+    ASSERT_EQ(algos.size(), 3u);
+
+    const AlgorithmStats& a = algos[0];
+    EXPECT_TRUE(a.reference);
+    EXPECT_EQ(a.runs, 5u);
+    EXPECT_EQ(a.finished_runs, 5u);
+    ASSERT_TRUE(a.median);
+    EXPECT_DOUBLE_EQ(*a.median, 3.0);
+    EXPECT_DOUBLE_EQ(a.p10, 1.4);  // type 7: h = 0.4 between 1 and 2
+    EXPECT_DOUBLE_EQ(a.p90, 4.6);  // h = 3.6 between 4 and 5
+    EXPECT_DOUBLE_EQ(a.best, 1.0);
+    EXPECT_DOUBLE_EQ(a.worst, 5.0);
+    ASSERT_EQ(a.targets.size(), 1u);
+    EXPECT_DOUBLE_EQ(a.targets[0].success_rate, 0.4);
+    EXPECT_DOUBLE_EQ(a.targets[0].ert, (100.0 + 200.0 + 3 * 1000.0) / 2);  // COCO's ERT
+    EXPECT_DOUBLE_EQ(a.median_us_per_eval, 1.0);
+    EXPECT_FALSE(a.test);  // the reference is not tested against itself
+    EXPECT_DOUBLE_EQ(a.rank, 1.0);
+
+    const AlgorithmStats& b = algos[1];
+    ASSERT_TRUE(b.test);
+    EXPECT_DOUBLE_EQ(b.test->u, 25.0);  // every one of B's 5 costs above all 5 of A's
+    // exact two-sided p: 2 of the C(10, 5) = 252 splits are as extreme
+    EXPECT_NEAR(b.test->p_two_sided, 2.0 / 252.0, 1e-12);
+    EXPECT_NEAR(b.p_holm, 2.0 / 252.0, 1e-12);  // one test: Holm changes nothing
+    EXPECT_DOUBLE_EQ(b.targets[0].success_rate, 0.0);
+    EXPECT_TRUE(std::isinf(b.targets[0].ert));
+    EXPECT_DOUBLE_EQ(b.rank, 2.0);
+
+    const AlgorithmStats& c = algos[2];
+    EXPECT_EQ(c.runs, 0u);
+    EXPECT_FALSE(c.median);
+    EXPECT_FALSE(c.test);
+    EXPECT_DOUBLE_EQ(c.rank, 3.0);  // no cost ranks last
+
+    ASSERT_EQ(st.ranking.size(), 3u);
+    EXPECT_EQ(st.ranking[0].algorithm, "A");
+    EXPECT_EQ(st.ranking[2].algorithm, "C");
+}
+
+TEST(SuiteStatistics, RankingIsTheMeanRankOverProblemsTiesInSuiteOrder) {
+    SuiteRun run = hand_made_run();
+    // A second problem on which B beats A: both get mean rank 1.5 and keep the suite's order.
+    run.suite.problems.push_back(run.suite.problems[0]);
+    run.suite.problems[1].id = "paper-load/stsmc";
+    for (std::uint64_t s = 1; s <= 5; ++s) {
+        auto a = record(0, s, static_cast<double>(s + 5), std::nullopt);
+        auto b = record(1, s, static_cast<double>(s), std::nullopt);
+        a.problem = b.problem = 1;
+        run.runs.push_back(a);
+        run.runs.push_back(b);
+    }
+    run.best_found.push_back(1.0);
+    run.targets.push_back({1.1});
+    const SuiteStats st = suite_statistics(run);
+    ASSERT_EQ(st.ranking.size(), 3u);
+    EXPECT_EQ(st.ranking[0].algorithm, "A");
+    EXPECT_DOUBLE_EQ(st.ranking[0].mean_rank, 1.5);
+    EXPECT_EQ(st.ranking[1].algorithm, "B");
+    EXPECT_DOUBLE_EQ(st.ranking[1].mean_rank, 1.5);
+    EXPECT_DOUBLE_EQ(st.ranking[2].mean_rank, 3.0);
+}
+
+SuiteStats hand_made_stats() {
+    SuiteStats s;
+    s.suite = "hand";
+    s.reference = "A";
+    s.algorithms = {"A", "B"};
+    s.max_evals = 1000;
+    s.seeds = {1, 2};
+    s.target_offsets = {0.05};
+    s.runs = 4;
+    s.wall_time_s = 1.5;
+    ProblemStats p;
+    p.id = "paper-nominal/stsmc";
+    p.scenario_path = "x.json";
+    p.best_found = 0.5;
+    p.targets = {0.525};
+    AlgorithmStats a;
+    a.algorithm = "A";
+    a.reference = true;
+    a.runs = 2;
+    a.finished_runs = 2;
+    a.median = 0.75;
+    a.p10 = 0.55;
+    a.p90 = 0.95;
+    a.best = 0.5;
+    a.worst = 1.0;
+    a.targets = {{0.05, 0.525, 0.5, 3000}};
+    a.median_us_per_eval = 12;
+    a.rank = 1;
+    AlgorithmStats b;
+    b.algorithm = "B";
+    b.runs = 0;
+    b.rank = 2;
+    p.algorithms = {a, b};
+    s.problems = {p};
+    s.ranking = {{"A", 1}, {"B", 2}};
+    return s;
+}
+
+TEST(SuiteStatistics, MarkdownRowsAreTheTableAsDocumented) {
+    const std::string md = statistics_markdown(hand_made_stats());
+    EXPECT_EQ(md.rfind("# Comparison suite `hand`\n\n4 runs: 1 problems × 2 algorithms × 2 seeds, "
+                       "1000 evaluations each; wall time 1.5 s.\n",
+                       0),
+              0u)
+        << md;
+    EXPECT_NE(
+        md.find("| A (ref) | 2 | 0.75 | 0.55 | 0.95 | 0.5 | 1 | 50% | 3000 | 12 | – | – | 1 |\n"),
+        std::string::npos)
+        << md;
+    EXPECT_NE(md.find("| B | 0 | – | – | – | – | – | – | – | – | – | – | – |\n"), std::string::npos)
+        << md;
+    EXPECT_NE(md.find("| 1 | A | 1.00 |\n| 2 | B | 2.00 |\n"), std::string::npos) << md;
+    EXPECT_EQ(md.find("Interrupted"), std::string::npos);
+}
+
+TEST(SuiteStatistics, JsonHasNullsWhereNothingWasMeasured) {
+    const auto j = statistics_json(hand_made_stats());
+    EXPECT_EQ(j["suite"], "hand");
+    const auto& algos = j["problems"][0]["algorithms"];
+    EXPECT_EQ(algos[0]["median"], 0.75);
+    EXPECT_EQ(algos[0]["targets"][0]["ert"], 3000);
+    EXPECT_TRUE(algos[0]["p_holm"].is_null());  // the reference: untested
+    EXPECT_TRUE(algos[1]["median"].is_null());
+    EXPECT_FALSE(algos[1].contains("rank"));  // nothing measured, nothing ranked in the JSON
+    EXPECT_TRUE(j["problems"][0]["best_known"].is_null());
+    EXPECT_EQ(j["ranking"][1]["algorithm"], "B");
+}
+
+}  // namespace
+}  // namespace pendulum::app
