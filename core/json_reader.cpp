@@ -35,7 +35,7 @@ void ObjectReader::fail(const std::string& field, const std::string& problem) co
     throw InputError(source_, field.empty() ? "(top level)" : field, problem);
 }
 
-void ObjectReader::allow_only(std::initializer_list<std::string_view> keys) const {
+void ObjectReader::allow_only(std::span<const std::string_view> keys) const {
     for (auto it = j_.begin(); it != j_.end(); ++it) {
         bool known = false;
         for (auto k : keys) known = known || (k == it.key());

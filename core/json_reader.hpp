@@ -4,6 +4,7 @@
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -38,7 +39,10 @@ class ObjectReader {
 
     [[noreturn]] void fail(const std::string& field, const std::string& problem) const;
     std::string field(const std::string& key) const { return join_path(path_, key); }
-    void allow_only(std::initializer_list<std::string_view> keys) const;
+    void allow_only(std::initializer_list<std::string_view> keys) const {
+        allow_only(std::span<const std::string_view>(keys.begin(), keys.size()));
+    }
+    void allow_only(std::span<const std::string_view> keys) const;
     bool has(const std::string& key) const { return j_.contains(key); }
     const Json& at(const std::string& key) const { return j_.at(key); }
 

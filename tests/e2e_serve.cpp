@@ -81,7 +81,7 @@ TEST(Serve, ResultAndHistoryEqualTunerJson) {
           {"seed", 9},
           {"max_evals", 120},
           {"swarm", 12},
-          {"bounds", "c=1:10"},
+          {"bounds", {{"c", {1, 10}}}},
           {"scenario", json::parse(slurp(load_file))}},
          {"--controller", "astsmc", "--algo", "pso:clerc", "--seed", "9", "--max-evals", "120",
           "--swarm", "12", "--bounds", "c=1:10", "--scenario", load_file}},
@@ -226,7 +226,12 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
          "time_limit: must be a finite number > 0"},
         {R"({"controller":"stsmc","target":"low"})", 400, "target", "must be a number"},
         {R"({"controller":"stsmc","algo":"annealing"})", 400, "algo", "algo: unknown algorithm"},
-        {R"({"controller":"stsmc","bounds":"q=1:2"})", 400, "bounds", "bounds: 'q' is not a gain"},
+        // One bounds form in JSON, the object; a fault names its entry.
+        {R"({"controller":"stsmc","bounds":{"q":[1,2]}})", 400, "bounds.q",
+         "bounds.q: 'q' is not a gain"},
+        {R"({"controller":"stsmc","bounds":{"c":[5,1]}})", 400, "bounds.c",
+         "bounds.c: c: need finite lower < upper"},
+        {R"({"controller":"stsmc","bounds":"c=1:10"})", 400, "bounds", "bounds: must be an object"},
         {R"({"controller":"stsmc","scenario":"/etc/passwd"})", 400, "scenario",
          "not a shipped scenario"},
         {R"({"controller":"stsmc","scenario":"../data/scenarios/paper-nominal"})", 400, "scenario",
@@ -262,6 +267,15 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
     EXPECT_EQ(rc, 2);
     EXPECT_NE(via.find("tuner: error: --max-evals: must be at least 1, got 0"), std::string::npos)
         << via;
+    // A box entry's fault comes back as the flag's, in tuner's words.
+    const std::string box = run_tuner(
+        {"submit", "--server", server.url(), "--controller", "stsmc", "--bounds", "q=1:2"}, &rc);
+    EXPECT_EQ(rc, 2);
+    EXPECT_NE(run_tuner({"--controller", "stsmc", "--bounds", "q=1:2"}, &rc)
+                  .find("tuner: error: --bounds: 'q' is not a gain of stsmc"),
+              std::string::npos);
+    EXPECT_NE(box.find("tuner: error: --bounds: 'q' is not a gain of stsmc"), std::string::npos)
+        << box;
 
     // A body over 1 MiB: 413.
     const std::string huge =

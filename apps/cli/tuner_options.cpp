@@ -3,37 +3,42 @@
 #include <fmt/format.h>
 
 #include "apps/common/app_common.hpp"
+#include "apps/common/job_fields.hpp"
 
 namespace pendulum::app {
 
 void add_tuner_options(CLI::App& app, TunerOptions& o) {
-    TuneFlags& t = o.tune;
+    TuneFields& t = o.tune;
     if (t.scenario_path.empty()) t.scenario_path = "paper-nominal";
-    app.add_option("--algo", t.algo, "optimiser name; see --list-algos")->capture_default_str();
-    app.add_option("--controller", t.controller,
+    app.add_option(job_flag("algo"), t.algo, "optimiser name; see --list-algos")
+        ->capture_default_str();
+    app.add_option(job_flag("controller"), t.controller,
                    controller_names_text() + " (required; see --list-controllers)");
-    app.add_option("--scenario", t.scenario_path,
+    app.add_option(job_flag("scenario"), t.scenario_path,
                    "a shipped scenario's name (e.g. hardware-robust) or a scenario JSON file")
         ->capture_default_str();
     // Signed on purpose: CLI11 would wrap "-5" into an unsigned 2^64 - 5.
-    app.add_option("--seed", t.seed, "random seed (0 to 2^63 - 1)")
+    app.add_option(job_flag("seed"), t.seed, "random seed (0 to 2^63 - 1)")
         ->capture_default_str()
         ->check(whole_number());
-    app.add_option("--threads", t.threads, "worker threads (0: all cores)")
+    app.add_option(job_flag("threads"), t.threads, "worker threads (0: all cores)")
         ->capture_default_str()
         ->check(whole_number());
-    app.add_option("--max-evals", t.max_evals,
+    app.add_option(job_flag("max_evals"), t.max_evals,
                    fmt::format("evaluation budget (default: the algorithm's own, {} for the "
                                "paper's PSO)",
                                opt::kPaperBudget))
         ->check(whole_number(/*saturate=*/true));
-    app.add_option("--time-limit", t.time_limit, "seconds after which no new evaluation starts");
-    app.add_option("--target", t.target, "stop at the first cost at or below this");
-    app.add_option("--swarm", t.swarm, "PSO swarm size (default 30)")->check(whole_number());
-    app.add_option("--iterations", t.iterations,
+    app.add_option(job_flag("time_limit"), t.time_limit,
+                   "seconds after which no new evaluation starts");
+    app.add_option(job_flag("target"), t.target, "stop at the first cost at or below this");
+    app.add_option(job_flag("swarm"), t.swarm, "PSO swarm size (default 30)")
+        ->check(whole_number());
+    app.add_option(job_flag("iterations"), t.iterations,
                    "PSO iterations (default: max-evals / swarm, else 100)")
         ->check(whole_number());
-    app.add_option("--bounds", o.bounds_text, "override the tuning box, e.g. c=1:10,k1=0.1:20");
+    app.add_option(job_flag("bounds"), o.bounds_text,
+                   "override the tuning box, e.g. c=1:10,k1=0.1:20");
     app.add_option("--history", o.history_path,
                    "write the convergence history (CSV, or JSON for *.json)");
     app.add_flag("--json", o.json, "print one JSON object (docs/cli.md §3)");

@@ -12,7 +12,7 @@
 
 namespace pendulum::app {
 struct TunerOptions {
-    TuneFlags tune;  // --algo, --controller, --scenario, --seed, --threads and the budget flags
+    TuneFields tune;  // --algo, --controller, --scenario, --seed, --threads and the budget flags
     std::string history_path, bounds_text, ioh_dir, log_level = "warn";
     bool json = false, list_algos = false, list_controllers = false;
     ReproduceOptions repro;

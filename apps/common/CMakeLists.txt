@@ -1,4 +1,4 @@
-add_library(tuner_app_common STATIC app_common.cpp)
+add_library(tuner_app_common STATIC app_common.cpp job_fields.cpp)
 target_include_directories(tuner_app_common PUBLIC ${PROJECT_SOURCE_DIR})
 # Where the shipped data are (app_common.cpp, shipped_dir): the source tree for a program run from
 # this build's bin/ folder, else the install's data folder relative to its bin/ folder.

@@ -14,8 +14,10 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 
+#include "apps/common/job_fields.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"
@@ -133,6 +135,9 @@ int run_guarded(const std::string& program, CLI::App& app, int argc, char** argv
     } catch (const InputError& e) {
         code = kExitUsage;
         line = fmt::format("{}: error: {}", program, one_line(e.what()));
+    } catch (const FieldError& e) {  // a job field, said as the flag the user typed
+        code = kExitUsage;
+        line = fmt::format("{}: error: {}", program, one_line(e.flag_message()));
     } catch (const WriteError& e) {
         code = kExitFailure;
         line = fmt::format("{}: error: {}", program, one_line(e.what()));
@@ -317,6 +322,18 @@ nlohmann::ordered_json controllers_json() {
         list.push_back(j);
     }
     return list;
+}
+
+std::string read_token_file(const std::string& flag, const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw UsageError(flag, fmt::format("{}: cannot read", path));
+    std::string token;
+    std::getline(in, token);
+    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t'))
+        token.pop_back();
+    if (token.empty())
+        throw UsageError(flag, fmt::format("{}: the first line (the token) is empty", path));
+    return token;
 }
 
 std::string format_gains(ControllerKind controller, const std::vector<double>& gains) {

@@ -103,6 +103,11 @@ std::string controllers_listing();
 // The same as JSON: [{name, description, gain_names, lower, upper, paper_gains, example_gains}].
 nlohmann::ordered_json controllers_json();
 
+// The first line of a token file with its trailing whitespace (CR, spaces, tabs) removed: the
+// service's --token-file and its clients' read alike. UsageError naming `flag` and the file when
+// it cannot be read or the line is empty.
+std::string read_token_file(const std::string& flag, const std::string& path);
+
 // Gains as "c=6.8089 k1=4.9999 k2=3.7992".
 std::string format_gains(ControllerKind controller, const std::vector<double>& gains);
 // A two-column table of the metrics for people.

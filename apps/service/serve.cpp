@@ -30,6 +30,7 @@
 #include <thread>
 
 #include "apps/common/app_common.hpp"
+#include "apps/common/job_fields.hpp"
 #include "apps/service/http_gate.hpp"
 #include "apps/service/serve_store.hpp"
 #include "core/errors.hpp"
@@ -59,32 +60,19 @@ ojson iso_time(std::optional<double> t) {
     return fmt::format("{}.{:03d}Z", buf, ms);
 }
 
-// "--max-evals" → "max_evals"
-std::string field_of_flag(const std::string& flag) {
-    std::string f = flag.substr(flag.rfind('-', 1) == 1 ? 2 : 0);
-    for (char& c : f)
-        if (c == '-') c = '_';
-    return f;
-}
-
-// A UsageError's text is "--flag: message"; the service says "field: message".
-RequestError from_usage(const std::string& what) {
-    if (what.rfind("--", 0) == 0) {
-        const auto colon = what.find(": ");
-        if (colon != std::string::npos) {
-            const std::string field = field_of_flag(what.substr(0, colon));
-            return {400, field, field + what.substr(colon)};
-        }
-    }
-    return {400, "", what};
-}
-
 // A job body nests a scenario a few levels deep: far less than files may (kMaxJsonDepth).
 constexpr std::size_t kMaxNesting = 64;
 
-const std::vector<std::string> kJobFields = {"controller", "scenario",   "algo",   "seed",
-                                             "max_evals",  "time_limit", "target", "swarm",
-                                             "iterations", "bounds"};
+// The keys a request may have: the job fields marked service (apps/common/job_fields.hpp).
+const std::vector<std::string>& request_keys() {
+    static const std::vector<std::string> keys = [] {
+        std::vector<std::string> k;
+        for (const auto& f : app::kJobFields)
+            if (f.service) k.emplace_back(f.name);
+        return k;
+    }();
+    return keys;
+}
 
 }  // namespace
 
@@ -99,11 +87,11 @@ std::vector<std::string> shipped_scenarios(const std::string& scenario_dir) {
 
 JobRequest parse_job_request(const ojson& body, const std::string& scenario_dir) {
     if (!body.is_object()) throw RequestError{400, "", "body: must be a JSON object"};
+    const auto& keys = request_keys();
     for (const auto& [key, value] : body.items()) {
-        if (std::find(kJobFields.begin(), kJobFields.end(), key) == kJobFields.end())
+        if (std::find(keys.begin(), keys.end(), key) == keys.end())
             throw RequestError{
-                400, key,
-                fmt::format("{}: unknown field (known: {})", key, fmt::join(kJobFields, ", "))};
+                400, key, fmt::format("{}: unknown field (known: {})", key, fmt::join(keys, ", "))};
     }
     auto present = [&](const char* key) { return body.contains(key) && !body.at(key).is_null(); };
     auto get_string = [&](const char* key) -> std::optional<std::string> {
@@ -130,7 +118,7 @@ JobRequest parse_job_request(const ojson& body, const std::string& scenario_dir)
         return body.at(key).get<double>();
     };
 
-    app::TuneFlags flags;
+    app::TuneFields flags;
     ojson normalized;
     flags.controller = get_string("controller").value_or("");
     normalized["controller"] = flags.controller;
@@ -167,24 +155,24 @@ JobRequest parse_job_request(const ojson& body, const std::string& scenario_dir)
     flags.target = get_number("target");
     flags.swarm = get_int("swarm");
     flags.iterations = get_int("iterations");
-    const std::string bounds = get_string("bounds").value_or("");
     if (flags.max_evals) normalized["max_evals"] = *flags.max_evals;
     if (flags.time_limit) normalized["time_limit"] = *flags.time_limit;
     if (flags.target) normalized["target"] = *flags.target;
     if (flags.swarm) normalized["swarm"] = *flags.swarm;
     if (flags.iterations) normalized["iterations"] = *flags.iterations;
-    if (!bounds.empty()) normalized["bounds"] = bounds;
+    if (present("bounds")) normalized["bounds"] = body.at("bounds");
 
     JobRequest out;
     try {
         out.tune = app::build_tune_request(flags);
-        app::apply_bounds_flag("--bounds", bounds, out.tune.controller, out.tune.lower,
-                               out.tune.upper);
+        // The JSON form of a box, {"c": [1, 10]}; a fault names its entry ("bounds.c").
+        app::apply_bounds_json(present("bounds") ? body.at("bounds") : ojson::object(), "",
+                               "bounds", out.tune.controller, out.tune.lower, out.tune.upper);
         out.algorithm = app::probe_algorithm(out.tune)->name();
-    } catch (const app::UsageError& e) {
-        throw from_usage(e.what());
+    } catch (const app::FieldError& e) {
+        throw RequestError{400, e.field(), e.what()};
     } catch (const InputError& e) {
-        throw RequestError{400, "", e.what()};
+        throw RequestError{400, e.field(), e.what()};
     }
     out.normalized = std::move(normalized);
     return out;
@@ -722,19 +710,6 @@ std::optional<std::int64_t> parse_id(const std::string& text) {
     return v;
 }
 
-std::string read_token(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw app::UsageError("--token-file", fmt::format("{}: cannot read", path));
-    std::string token;
-    std::getline(in, token);
-    while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t'))
-        token.pop_back();
-    if (token.empty())
-        throw app::UsageError("--token-file",
-                              fmt::format("{}: the first line (the token) is empty", path));
-    return token;
-}
-
 // The whole header value against "Bearer TOKEN", in time that depends on the lengths only (never
 // on where the first difference is): a NUL or anything else after the token is a different
 // value.
@@ -797,8 +772,9 @@ int run_serve(const ServeOptions& options, std::atomic<bool>* stop) {
     if (options.port < 0 || options.port > 65535)
         throw app::UsageError("--port", fmt::format("must be 0..65535, got {}", options.port));
     if (options.db.empty()) throw app::UsageError("--db", "empty path");
-    const std::string token =
-        options.token_file.empty() ? std::string() : read_token(options.token_file);
+    const std::string token = options.token_file.empty()
+                                  ? std::string()
+                                  : app::read_token_file("--token-file", options.token_file);
     const bool loopback =
         options.bind == "127.0.0.1" || options.bind == "localhost" || options.bind == "::1";
     if (!loopback && token.empty())

@@ -39,20 +39,21 @@ struct RequestError {
     std::string message;
 };
 
-// The job fields and their tuner flags; the service accepts exactly these keys.
+// A request's keys are the job fields marked `service` (apps/common/job_fields.hpp):
 //   controller, scenario (a shipped name or an inline scenario object, docs/scenarios.md), algo,
-//   seed, max_evals, time_limit, target, swarm, iterations, bounds ("c=1:10,k1=0.1:20")
+//   seed, max_evals, time_limit, target, swarm, iterations, bounds ({"c": [1, 10]}).
 struct JobRequest {
     app::TuneRequest tune;
     nlohmann::ordered_json normalized;  // what is stored and replayed
     std::string algorithm;              // the optimiser's full name
 };
 
-// Validates a job body with the CLI's own rules (build_tune_request, apply_bounds_flag,
-// probe_algorithm). `scenario_dir` holds the shipped scenarios; a name is looked up there and
-// nowhere else. Throws RequestError.
-// The body is read by the project's strict reader (core/json_reader: keys in the file's order,
-// duplicates refused), so an inline scenario is the scenario a file with the same text is.
+// Validates a job body with the CLI's own rules (build_tune_request, apply_bounds_json,
+// probe_algorithm); a fault names the field (RequestError::field, e.g. "max_evals", "bounds.c").
+// `scenario_dir` holds the shipped scenarios; a name is looked up there and nowhere else. Throws
+// RequestError. The body is read by the project's strict reader (core/json_reader: keys in the
+// file's order, duplicates refused), so an inline scenario is the scenario a file with the same
+// text is.
 JobRequest parse_job_request(const nlohmann::ordered_json& body, const std::string& scenario_dir);
 
 // A job's work in plant steps: plant variants × samples × evaluations (the budget, or the

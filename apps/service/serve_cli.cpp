@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "apps/common/app_common.hpp"
+#include "apps/common/job_fields.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/json_reader.hpp"
@@ -38,20 +39,9 @@ class ServiceClient {
         client_->set_connection_timeout(5);
         client_->set_tcp_nodelay(true);
         client_->set_read_timeout(60);
-        if (!token_file.empty()) {
-            std::ifstream in(token_file);
-            if (!in)
-                throw app::UsageError("--token-file", fmt::format("{}: cannot read", token_file));
-            std::string token;
-            std::getline(in, token);
-            while (!token.empty() && (token.back() == '\r' || token.back() == ' '))
-                token.pop_back();
-            if (token.empty())
-                throw app::UsageError(
-                    "--token-file",
-                    fmt::format("{}: the first line (the token) is empty", token_file));
-            headers_.emplace("Authorization", "Bearer " + token);
-        }
+        if (!token_file.empty())
+            headers_.emplace("Authorization",
+                             "Bearer " + app::read_token_file("--token-file", token_file));
     }
 
     // The answer's body; throws unless the status is 2xx.
@@ -91,15 +81,11 @@ class ServiceClient {
         } catch (const std::exception&) {
         }
         if (r->status >= 500) throw std::runtime_error(fmt::format("server: {}", message));
-        // "max_evals: must be at least 1" → "--max-evals: must be at least 1", as tuner says it.
-        if (!field.empty() && message.rfind(field + ": ", 0) == 0 &&
-            field.find_first_of(".[ ") == std::string::npos && field != "body" && field != "id" &&
-            field != "Authorization") {
-            std::string flag = "--" + field;
-            for (char& c : flag)
-                if (c == '_') c = '-';
-            throw app::UsageError(flag, message.substr(field.size() + 2));
-        }
+        // The service names the job field at fault ("max_evals", "bounds.c"); the user typed its
+        // flag: "--max-evals: must be at least 1", as tuner says it (apps/common/job_fields.hpp).
+        const app::JobField* job_field = app::job_field(field.substr(0, field.find_first_of(".[")));
+        if (job_field && message.rfind(field + ": ", 0) == 0)
+            throw app::UsageError(std::string(job_field->flag), message.substr(field.size() + 2));
         throw app::UsageError("--server", fmt::format("HTTP {}: {}", r->status, message));
     }
 
@@ -141,7 +127,8 @@ ojson job_body(const ClientJobFlags& f) {
     if (f.target) body["target"] = *f.target;
     if (f.swarm) body["swarm"] = *f.swarm;
     if (f.iterations) body["iterations"] = *f.iterations;
-    if (!f.bounds.empty()) body["bounds"] = f.bounds;
+    // The command line's text form, sent as the JSON form the service takes.
+    if (!f.bounds.empty()) body["bounds"] = app::bounds_text_to_json("--bounds", f.bounds);
     return body;
 }
 
@@ -212,18 +199,21 @@ std::unique_ptr<ServiceCommands> add_service_commands(CLI::App& app) {
         app.add_subcommand("submit", "submit a tuning job to a `tuner serve` (the tuner's flags)");
     client_options(c->submit);
     auto& j = c->job;
-    c->submit->add_option("--controller", j.controller, controller_names_text() + " (required)");
-    c->submit->add_option("--algo", j.algo, "optimiser name (default pso)");
-    c->submit->add_option("--scenario", j.scenario,
+    c->submit->add_option(app::job_flag("controller"), j.controller,
+                          controller_names_text() + " (required)");
+    c->submit->add_option(app::job_flag("algo"), j.algo, "optimiser name (default pso)");
+    c->submit->add_option(app::job_flag("scenario"), j.scenario,
                           "a local scenario file (sent inline) or a shipped scenario's name");
-    c->submit->add_option("--seed", j.seed, "random seed (default 1)");
-    c->submit->add_option("--max-evals", j.max_evals, "evaluation budget");
-    c->submit->add_option("--time-limit", j.time_limit,
+    c->submit->add_option(app::job_flag("seed"), j.seed, "random seed (default 1)");
+    c->submit->add_option(app::job_flag("max_evals"), j.max_evals, "evaluation budget");
+    c->submit->add_option(app::job_flag("time_limit"), j.time_limit,
                           "seconds after which no new evaluation starts");
-    c->submit->add_option("--target", j.target, "stop at the first cost at or below this");
-    c->submit->add_option("--swarm", j.swarm, "PSO swarm size");
-    c->submit->add_option("--iterations", j.iterations, "PSO iterations");
-    c->submit->add_option("--bounds", j.bounds, "override the tuning box, e.g. c=1:10,k1=0.1:20");
+    c->submit->add_option(app::job_flag("target"), j.target,
+                          "stop at the first cost at or below this");
+    c->submit->add_option(app::job_flag("swarm"), j.swarm, "PSO swarm size");
+    c->submit->add_option(app::job_flag("iterations"), j.iterations, "PSO iterations");
+    c->submit->add_option(app::job_flag("bounds"), j.bounds,
+                          "override the tuning box, e.g. c=1:10,k1=0.1:20");
     c->submit->add_flag("--wait", c->wait,
                         "wait for the job and print its result (the object `tuner --json` prints)");
 

@@ -13,6 +13,7 @@
 #include <mutex>
 
 #include "apps/common/app_common.hpp"
+#include "apps/common/job_fields.hpp"
 #include "apps/plot/gnuplot.hpp"
 #include "apps/suite/statistics.hpp"
 #include "core/atomic_file.hpp"
@@ -29,6 +30,17 @@ namespace fs = std::filesystem;
 // Suite files
 
 namespace {
+
+// A suite's problem takes the job fields marked suite_problem (apps/common/job_fields.hpp).
+const std::vector<std::string_view>& suite_problem_keys() {
+    static const std::vector<std::string_view> keys = [] {
+        std::vector<std::string_view> k;
+        for (const auto& f : kJobFields)
+            if (f.suite_problem) k.push_back(f.name);
+        return k;
+    }();
+    return keys;
+}
 
 std::uint64_t read_count(const ObjectReader& r, const Json& v, const std::string& field) {
     if (!v.is_number_integer() || v.get<std::int64_t>() < 0)
@@ -113,7 +125,7 @@ Suite load_suite(const std::string& path) {
     for (std::size_t i = 0; i < problems.size(); ++i) {
         const std::string field = fmt::format("problems[{}]", i);
         ObjectReader pr(problems[i], field, path);
-        pr.allow_only({"controller", "scenario", "bounds"});
+        pr.allow_only(suite_problem_keys());
         SuiteProblem p;
         p.controller =
             parse_controller(pr.required_string("controller"), path, pr.field("controller"));

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "apps/common/app_common.hpp"
+#include "apps/common/job_fields.hpp"
 #include "core/errors.hpp"
 
 namespace pendulum::app {
@@ -34,12 +35,9 @@ void check_range(const std::string& name, double lo, double hi, const std::strin
 
 }  // namespace
 
-void apply_bounds_flag(const std::string& flag, const std::string& text, ControllerKind controller,
-                       std::vector<double>& lower, std::vector<double>& upper) {
-    const auto& info = controller_info(controller);
-    lower = info.lower;
-    upper = info.upper;
-    if (text.empty()) return;
+std::vector<BoundsItem> parse_bounds_text(const std::string& flag, const std::string& text) {
+    std::vector<BoundsItem> items;
+    if (text.empty()) return items;
     const auto fail = [&](const std::string& problem) { throw UsageError(flag, problem); };
     std::size_t pos = 0;
     while (pos <= text.size()) {
@@ -48,19 +46,40 @@ void apply_bounds_flag(const std::string& flag, const std::string& text, Control
         const auto eq = item.find('='), colon = item.find(':');
         if (eq == std::string::npos || colon == std::string::npos || colon < eq)
             fail(fmt::format("'{}' is not NAME=LO:HI", item));
-        const std::string name = item.substr(0, eq);
-        if (text.find(name + "=") != text.rfind(name + "="))
-            fail(fmt::format("'{}' is given more than once", name));
-        const std::size_t index = gain_index(info, name, fail);
-        const std::string given = "'" + item.substr(eq + 1) + "'";
+        BoundsItem b;
+        b.name = item.substr(0, eq);
+        if (text.find(b.name + "=") != text.rfind(b.name + "="))
+            fail(fmt::format("'{}' is given more than once", b.name));
+        b.given = "'" + item.substr(eq + 1) + "'";
         const auto lo = parse_number_list(flag, item.substr(eq + 1, colon - eq - 1));
         const auto hi = parse_number_list(flag, item.substr(colon + 1));
         if (lo.size() != 1 || hi.size() != 1)
-            fail(fmt::format("{}: need finite lower < upper, got {}", name, given));
-        check_range(name, lo[0], hi[0], given, fail);
-        lower[index] = lo[0];
-        upper[index] = hi[0];
+            fail(fmt::format("{}: need finite lower < upper, got {}", b.name, b.given));
+        b.lower = lo[0];
+        b.upper = hi[0];
+        items.push_back(std::move(b));
         pos = comma + 1;
+    }
+    return items;
+}
+
+nlohmann::ordered_json bounds_text_to_json(const std::string& flag, const std::string& text) {
+    auto j = nlohmann::ordered_json::object();
+    for (const auto& b : parse_bounds_text(flag, text)) j[b.name] = {b.lower, b.upper};
+    return j;
+}
+
+void apply_bounds_flag(const std::string& flag, const std::string& text, ControllerKind controller,
+                       std::vector<double>& lower, std::vector<double>& upper) {
+    const auto& info = controller_info(controller);
+    lower = info.lower;
+    upper = info.upper;
+    const auto fail = [&](const std::string& problem) { throw UsageError(flag, problem); };
+    for (const auto& b : parse_bounds_text(flag, text)) {
+        const std::size_t index = gain_index(info, b.name, fail);
+        check_range(b.name, b.lower, b.upper, b.given, fail);
+        lower[index] = b.lower;
+        upper[index] = b.upper;
     }
 }
 
@@ -88,37 +107,58 @@ void apply_bounds_json(const nlohmann::ordered_json& bounds, const std::string& 
     }
 }
 
-TuneRequest build_tune_request(const TuneFlags& f) {
-    if (f.controller.empty())
-        throw UsageError("--controller", "is required (" + controller_names_text() + ")");
+namespace {
+
+ControllerKind controller_field(const std::string& name) {
+    if (name.empty())
+        throw FieldError("controller", "is required (" + controller_names_text() + ")");
+    try {
+        return parse_controller(name, "", "");
+    } catch (const InputError& e) {
+        throw FieldError("controller", e.what());
+    }
+}
+
+Scenario scenario_field(const std::string& name_or_path) {
+    if (name_or_path.empty()) throw FieldError("scenario", "empty path");
+    try {
+        return load_scenario(shipped_or_path(Shipped::scenarios, name_or_path));
+    } catch (const InputError& e) {
+        throw FieldError("scenario", e.what());
+    }
+}
+
+std::optional<std::uint64_t> positive_field(const char* field, std::optional<std::int64_t> v) {
+    if (!v) return std::nullopt;
+    if (*v < 1) throw FieldError(field, fmt::format("must be at least 1, got {}", *v));
+    return static_cast<std::uint64_t>(*v);
+}
+
+}  // namespace
+
+TuneRequest build_tune_request(const TuneFields& f) {
     TuneRequest req;
-    req.controller = parse_controller_flag("--controller", f.controller);
-    req.scenario = f.scenario ? *f.scenario : load_scenario_flag("--scenario", f.scenario_path);
+    req.controller = controller_field(f.controller);
+    req.scenario = f.scenario ? *f.scenario : scenario_field(f.scenario_path);
     req.scenario_path = f.scenario ? f.scenario_path : req.scenario.source;  // the file read
     req.algo = f.algo;
-    auto positive = [](const char* flag,
-                       std::optional<std::int64_t> v) -> std::optional<std::uint64_t> {
-        if (!v) return std::nullopt;
-        if (*v < 1) throw UsageError(flag, fmt::format("must be at least 1, got {}", *v));
-        return static_cast<std::uint64_t>(*v);
-    };
-    if (f.seed < 0) throw UsageError("--seed", fmt::format("must be >= 0, got {}", f.seed));
+    if (f.seed < 0) throw FieldError("seed", fmt::format("must be >= 0, got {}", f.seed));
     if (f.threads < 0 || f.threads > kMaxThreads)
-        throw UsageError("--threads", fmt::format("must be 0 (all cores) to {}, got {}",
-                                                  kMaxThreads, f.threads));
-    const auto max_evals = positive("--max-evals", f.max_evals);
-    const auto swarm = positive("--swarm", f.swarm);
+        throw FieldError(
+            "threads", fmt::format("must be 0 (all cores) to {}, got {}", kMaxThreads, f.threads));
+    const auto max_evals = positive_field("max_evals", f.max_evals);
+    const auto swarm = positive_field("swarm", f.swarm);
     // A swarm is held in memory (positions, velocities, bests): cap it well above any real use
     // rather than let a typo exhaust memory and end as std::bad_alloc.
     constexpr std::uint64_t kMaxSwarm = 1'000'000;
     if (swarm && *swarm > kMaxSwarm)
-        throw UsageError("--swarm", fmt::format("must be at most {}, got {}", kMaxSwarm, *swarm));
-    const auto iterations = positive("--iterations", f.iterations);
+        throw FieldError("swarm", fmt::format("must be at most {}, got {}", kMaxSwarm, *swarm));
+    const auto iterations = positive_field("iterations", f.iterations);
     req.seed = static_cast<std::uint64_t>(f.seed);
     req.threads = f.threads;
     if (f.time_limit && !(std::isfinite(*f.time_limit) && *f.time_limit > 0))
-        throw UsageError("--time-limit", "must be a finite number > 0");
-    if (f.target && !std::isfinite(*f.target)) throw UsageError("--target", "must be finite");
+        throw FieldError("time_limit", "must be a finite number > 0");
+    if (f.target && !std::isfinite(*f.target)) throw FieldError("target", "must be finite");
     req.budget = {max_evals, f.time_limit, f.target};
     req.settings = {swarm, iterations};
     return req;
@@ -128,7 +168,7 @@ std::unique_ptr<opt::Optimizer> probe_algorithm(const TuneRequest& request) {
     try {
         return opt::make_optimizer(request.algo, request.settings);
     } catch (const opt::AlgorithmError& e) {
-        throw UsageError("--algo", e.what());
+        throw FieldError("algo", e.what());
     }
 }
 

@@ -38,9 +38,10 @@ struct TuneOutcome {
     std::optional<Sensitivity> sensitivity;
 };
 
-// The tuner's request flags as text and numbers, before validation. Shared by `tuner` and the
-// service (`tuner serve`), so both reject a bad request with the same message.
-struct TuneFlags {
+// A tuning request's fields (apps/common/job_fields.hpp) as text and numbers, before validation.
+// Filled from the command line by `tuner` and from a request's body by the service, so both reject
+// a bad request with the same message.
+struct TuneFields {
     std::string algo = "pso";
     std::string controller;
     std::string scenario_path;         // used when `scenario` is unset
@@ -51,17 +52,25 @@ struct TuneFlags {
     std::optional<double> time_limit, target;
 };
 
-// Validates the flags in the tuner's order and builds the request. Throws UsageError naming the
-// flag ("--max-evals: must be at least 1, got 0"); the algorithm name is checked too.
-TuneRequest build_tune_request(const TuneFlags& flags);
+// Validates the fields in the tuner's order and builds the request. Throws FieldError naming the
+// field ("max_evals: must be at least 1, got 0"); run_guarded says it as the flag.
+TuneRequest build_tune_request(const TuneFields& fields);
 
-// Checks the request's algorithm name and settings; UsageError("--algo", ...) when bad.
+// Checks the request's algorithm name and settings; FieldError("algo", ...) when bad.
 std::unique_ptr<opt::Optimizer> probe_algorithm(const TuneRequest& request);
 
 // The tuning box (docs/optimisation.md §1): the controller's default box with some gains moved.
 // One rule for both forms: each entry names a gain of the controller, once, with finite
 // lower < upper.
 // The command line's text form, "c=1:10,k1=0.1:20"; errors are UsageErrors naming `flag`.
+// parse_bounds_text reads the items without knowing the controller (tuner submit sends them to
+// the service as the JSON form); apply_bounds_flag also checks them against the controller.
+struct BoundsItem {
+    std::string name, given;  // given: the item's "LO:HI" as typed
+    double lower = 0, upper = 0;
+};
+std::vector<BoundsItem> parse_bounds_text(const std::string& flag, const std::string& text);
+nlohmann::ordered_json bounds_text_to_json(const std::string& flag, const std::string& text);
 void apply_bounds_flag(const std::string& flag, const std::string& text, ControllerKind controller,
                        std::vector<double>& lower, std::vector<double>& upper);
 // JSON's object form, {"c": [1, 10], "k1": [0.1, 20]} (suites, service requests); errors are
