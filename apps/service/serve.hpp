@@ -56,6 +56,12 @@ struct JobRequest {
 // text is.
 JobRequest parse_job_request(const nlohmann::ordered_json& body, const std::string& scenario_dir);
 
+// A job body nests a scenario a few levels deep: far less than files may (kMaxJsonDepth).
+inline constexpr std::size_t kMaxRequestNesting = 64;
+
+// The evaluations a job may make: its budget, or the algorithm's default.
+std::uint64_t job_evaluations(const JobRequest& job);
+
 // A job's work in plant steps: plant variants × samples × evaluations (the budget, or the
 // algorithm's default). The server refuses a job above ServeOptions::max_job_work.
 double job_work(const JobRequest& job);
