@@ -9,6 +9,7 @@
 
 #include "apps/common/app_common.hpp"
 #include "apps/plot/gnuplot.hpp"
+#include "apps/reproduce/reproduce_parts.hpp"
 #include "apps/suite/suite.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
@@ -18,18 +19,9 @@
 
 namespace pendulum::app {
 
-namespace {
+namespace fs = std::filesystem;
 
-// The paper's controllers: those of the registry with Table 3 gains, in registry order.
-const std::vector<ControllerKind>& paper_controllers() {
-    static const std::vector<ControllerKind> kinds = [] {
-        std::vector<ControllerKind> k;
-        for (const auto& c : all_controllers())
-            if (!c.paper_gains.empty()) k.push_back(c.kind);
-        return k;
-    }();
-    return kinds;
-}
+namespace {
 
 std::size_t paper_index(ControllerKind c) {
     const auto& k = paper_controllers();
@@ -42,27 +34,6 @@ std::size_t trajectory_column(ControllerKind c, const Scenario& scenario, const 
     return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin()) + 1;
 }
 const char* const kScenarios[] = {"paper-nominal", "paper-load"};
-
-struct PaperTables {
-    Json json;
-    std::vector<double> gains(ControllerKind c) const {
-        std::vector<double> g;
-        for (const auto& name : controller_info(c).gain_names)
-            g.push_back(json["table3_gains"][std::string(controller_name(c))][name].get<double>());
-        return g;
-    }
-    std::optional<double> metric(const char* table, ControllerKind c, const char* m) const {
-        const auto& t = json[table];
-        const std::string name(controller_name(c));
-        if (!t.contains(name)) return std::nullopt;
-        return t[name][m].get<double>();
-    }
-};
-
-PaperTables load_paper_tables() {
-    const std::string path = shipped_dir(Shipped::paper) + "/tables.json";
-    return {parse_strict_json(read_text_file(path, "paper tables file"), path)};
-}
 
 nlohmann::ordered_json trajectory_json(ControllerKind c, const Scenario& scenario,
                                        const std::vector<TrajectorySample>& samples) {
@@ -80,15 +51,6 @@ std::string fmt_opt(std::optional<double> x, const char* spec = "{:.4g}") {
     return x ? fmt::format(fmt::runtime(spec), *x) : std::string("–");
 }
 
-// The run with the median final cost among a problem's seeds (lower middle for an even count).
-const RunRecord* median_run(const SuiteRun& run, std::size_t problem, std::size_t algorithm) {
-    std::vector<const RunRecord*> rs = runs_of(run, problem, algorithm);
-    if (rs.empty()) return nullptr;
-    std::stable_sort(rs.begin(), rs.end(),
-                     [](auto* a, auto* b) { return a->result.best_cost < b->result.best_cost; });
-    return rs[(rs.size() - 1) / 2];
-}
-
 std::string gains_text(const std::vector<double>& g) {
     std::vector<std::string> parts;
     for (double x : g) parts.push_back(fmt::format("{:.5g}", x));
@@ -101,15 +63,142 @@ struct Row {
     ScenarioEvaluation ev;
 };
 
+std::string traj_name(const std::string& scenario, ControllerKind c, const char* which) {
+    return fmt::format("traj_{}_{}_{}", file_name_part(scenario), controller_name(c), which);
+}
+
+Figure response_figure(const std::string& out_dir, const std::string& file,
+                       const std::string& scenario, const std::vector<ControllerKind>& cs,
+                       const std::string& caption) {
+    std::string th = "plot ", om = "plot ";
+    const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
+    bool first = true;
+    for (std::size_t i = 0; i < cs.size(); ++i) {
+        const std::string c(controller_name(cs[i]));
+        for (const char* which : {"paper", "found"}) {
+            const std::string f = "data/" + traj_name(scenario, cs[i], which) + ".csv";
+            if (!fs::exists(out_dir + "/" + f)) continue;
+            const std::string style =
+                fmt::format("with lines lw 2 lc rgb '{}' dt {} title '{} ({} gains)'", colours[i],
+                            std::string(which) == "paper" ? 1 : 2, c, which);
+            th += fmt::format("{}'{}' skip 1 using 1:($2*180/pi) {}", first ? "" : ", \\\n     ", f,
+                              style);
+            om += fmt::format("{}'{}' skip 1 using 1:3 {}", first ? "" : ", \\\n     ", f, style);
+            first = false;
+        }
+    }
+    th += fmt::format(
+        ", \\\n     'data/{}.csv' skip 1 using 1:($4*180/pi) with lines lw 1 lc rgb 'black' dt "
+        "3 title 'reference'",
+        traj_name(scenario, cs[0], "paper"));
+    const std::string body = fmt::format(
+        "set multiplot layout 2,1 title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel "
+        "'angle θ (deg)'\n{}\n"
+        "set ylabel 'angular velocity dθ/dt (rad/s)'\n{}\nunset multiplot",
+        caption, th, om);
+    render_plot(out_dir, file, body, 900, 800);
+    return {file, caption};
+}
+
+Figure control_figure(const std::string& out_dir, const std::string& file,
+                      const std::string& scenario, ControllerKind c, const std::string& caption) {
+    std::string body = fmt::format(
+        "set title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel 'control u (V)'\nplot ",
+        caption);
+    body += fmt::format(
+        "'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#1f77b4' title 'paper gains'",
+        traj_name(scenario, c, "paper"));
+    if (fs::exists(out_dir + "/data/" + traj_name(scenario, c, "found") + ".csv"))
+        body += fmt::format(
+            ", \\\n     'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#d62728' title "
+            "'found gains'",
+            traj_name(scenario, c, "found"));
+    render_plot(out_dir, file, body);
+    return {file, caption};
+}
+
+Figure phihat_figure(const std::string& out_dir, const Suite& suite) {
+    std::string body =
+        "set title 'Fig 12: disturbance estimate of ASTSMC against the true load, Scenario II' "
+        "noenhanced\n"
+        "set xlabel 'time (s)'\nset ylabel 'torque (N m)'\nset key bottom right\nplot ";
+    const ControllerKind astsmc = controller_kind("astsmc");
+    const Scenario& load =
+        suite.problems[paper_controllers().size() + paper_index(astsmc)].scenario;
+    const std::size_t phi = trajectory_column(astsmc, load, "phi"),
+                      phihat = trajectory_column(astsmc, load, "phihat");
+    body += fmt::format(
+        "'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb 'black' title 'true φ', \\\n",
+        traj_name("paper-load", astsmc, "paper"), phi);
+    body += fmt::format(
+        "     '' skip 1 using 1:{} with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper "
+        "gains)'",
+        phihat);
+    if (fs::exists(out_dir + "/data/" +
+                   traj_name("paper-load", controller_kind("astsmc"), "found") + ".csv"))
+        body += fmt::format(
+            ", \\\n     'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' title "
+            "'estimate φ̂ (found gains)'",
+            traj_name("paper-load", astsmc, "found"), phihat);
+    render_plot(out_dir, "fig12_phihat", body);
+    return {"fig12_phihat", "Fig 12: φ̂ against φ (ASTSMC, Scenario II)"};
+}
+
+std::vector<Figure> cost_figures(const std::string& out_dir, std::size_t seeds) {
+    std::vector<Figure> figures;
+    const auto& kControllers = paper_controllers();
+    const std::size_t nc = kControllers.size();
+    for (std::size_t ci = 0; ci < nc; ++ci) {
+        const std::string c(controller_name(kControllers[ci]));
+        const std::string fig_file = fmt::format("fig{:02}_cost_{}", 3 + ci, c);
+        const std::string body = fmt::format(
+            "set title 'Cost (ITAE) against iteration, {0}: median of {1} seeds, band = min to "
+            "max' noenhanced\n"
+            "set xlabel 'PSO iteration'\nset ylabel 'best ITAE so far (rad s^2)'\nset logscale y\n"
+            "plot 'data/cost_paper-nominal_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
+            "'#1f77b4' fs transparent solid 0.2 notitle, \\\n"
+            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'paper-nominal "
+            "(Scenario I)', \\\n"
+            "     'data/cost_paper-load_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
+            "'#d62728' fs transparent solid 0.2 notitle, \\\n"
+            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'paper-load (Scenario "
+            "II)'",
+            c, seeds);
+        render_plot(out_dir, fig_file, body);
+        figures.push_back(
+            {fig_file, fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
+    }
+    return figures;
+}
+
 }  // namespace
 
-int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
-    namespace fs = std::filesystem;
-    const PaperTables paper = load_paper_tables();
-    std::error_code ec;
-    fs::create_directories(o.out_dir + "/data", ec);
-    if (ec) throw UsageError("--out", o.out_dir + ": cannot create: " + ec.message());
+// The paper's controllers: those of the registry with Table 3 gains, in registry order.
+const std::vector<ControllerKind>& paper_controllers() {
+    static const std::vector<ControllerKind> kinds = [] {
+        std::vector<ControllerKind> k;
+        for (const auto& c : all_controllers())
+            if (!c.paper_gains.empty()) k.push_back(c.kind);
+        return k;
+    }();
+    return kinds;
+}
 
+PaperTables load_paper_tables() {
+    const std::string path = shipped_dir(Shipped::paper) + "/tables.json";
+    return {parse_strict_json(read_text_file(path, "paper tables file"), path)};
+}
+
+// The run with the median final cost among a problem's seeds (lower middle for an even count).
+const RunRecord* median_run(const SuiteRun& run, std::size_t problem, std::size_t algorithm) {
+    std::vector<const RunRecord*> rs = runs_of(run, problem, algorithm);
+    if (rs.empty()) return nullptr;
+    std::stable_sort(rs.begin(), rs.end(),
+                     [](auto* a, auto* b) { return a->result.best_cost < b->result.best_cost; });
+    return rs[(rs.size() - 1) / 2];
+}
+
+Suite reproduce_suite(const ReproduceOptions& o) {
     // The tuning runs: pso:paper (and pso:clerc, to judge w = 1.4) on the paper's controllers
     // (those with Table 3 gains) × 2 scenarios.
     Suite suite;
@@ -129,32 +218,38 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     suite.reference = "pso:paper";
     suite.seeds = seeds_1_to(o.seeds);
     suite.max_evals = o.max_evals;
-    const SuiteRun run = run_suite(suite, o.threads, cancel, !o.quiet);
+    return suite;
+}
 
-    nlohmann::ordered_json report;
-    report["seeds"] = suite.seeds;
-    report["max_evals"] = o.max_evals;
-    report["wall_time_s"] = run.wall_time_s;
-    std::string md = "# The paper, reproduced\n\n";
-    md += fmt::format(
-        "PSO as the paper's Table 1 (`pso:paper`: 30 particles, C1 = C2 = 2, w = 1.4) with {} "
-        "evaluations, "
-        "{} seeds per problem; the *median* run (by final ITAE) is the one reported, with the "
-        "spread over "
-        "seeds. Scenarios: `paper-nominal` (Scenario I) and `paper-load` (Scenario II, 0.1 N·m "
-        "from 1 s); "
-        "see data/scenarios. Tuning wall time {:.1f} s.\n\n",
-        o.max_evals, o.seeds, run.wall_time_s);
+std::vector<std::vector<double>> median_gains(const SuiteRun& run) {
+    std::vector<std::vector<double>> found(run.suite.problems.size());
+    for (std::size_t p = 0; p < run.suite.problems.size(); ++p)
+        if (const auto* r = median_run(run, p, 0)) found[p] = r->result.best_x;
+    return found;
+}
 
-    // ---- Table 3: gains
-    md +=
+std::string report_intro(const ReproduceOptions& o, double wall_time_s) {
+    return "# The paper, reproduced\n\n" + fmt::format(
+                                               "PSO as the paper's Table 1 (`pso:paper`: 30 "
+                                               "particles, C1 = C2 = 2, w = 1.4) with {} "
+                                               "evaluations, "
+                                               "{} seeds per problem; the *median* run (by final "
+                                               "ITAE) is the one reported, with the "
+                                               "spread over "
+                                               "seeds. Scenarios: `paper-nominal` (Scenario I) and "
+                                               "`paper-load` (Scenario II, 0.1 N·m "
+                                               "from 1 s); "
+                                               "see data/scenarios. Tuning wall time {:.1f} s.\n\n",
+                                               o.max_evals, o.seeds, wall_time_s);
+}
+
+ReportSection gains_table(const PaperTables& paper, const SuiteRun& run,
+                          const std::vector<std::vector<double>>& found) {
+    std::string md =
         "## Table 3: gains\n\n| controller | gains | paper | found, paper-nominal (median run) | "
         "found, paper-load (median run) | final ITAE over seeds, nominal (min – max) | load (min – "
         "max) |\n|---|---|---|---|---|---|---|\n";
     auto table3 = nlohmann::ordered_json::array();
-    std::vector<std::vector<double>> found(suite.problems.size());
-    for (std::size_t p = 0; p < suite.problems.size(); ++p)
-        if (const auto* r = median_run(run, p, 0)) found[p] = r->result.best_x;
     const auto& kControllers = paper_controllers();
     const std::size_t nc = kControllers.size();
     for (std::size_t ci = 0; ci < nc; ++ci) {
@@ -175,87 +270,82 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
                           {"found_nominal", found[ci]},
                           {"found_load", found[nc + ci]}});
     }
-    report["table3"] = table3;
+    return {md, table3};
+}
 
-    // ---- Tables 4 and 5: transient metrics, paper's numbers beside ours
-    auto metric_table = [&](std::size_t scenario_index, const char* paper_table,
-                            const std::string& title, std::vector<ControllerKind> controllers) {
-        md += fmt::format(
-            "\n## {}\n\n| controller | gains | settling time (s): paper | ours | steady-state "
-            "error (°): paper | ours | "
-            "RMSE (rad): paper | ours | ITAE | chattering ΣΔu (V) "
-            "|\n|---|---|---|---|---|---|---|---|---|---|\n",
-            title);
-        auto rows = nlohmann::ordered_json::array();
-        for (ControllerKind c : controllers) {
-            const std::size_t p = scenario_index * nc + paper_index(c);
-            const Scenario& sc = suite.problems[p].scenario;
-            std::vector<Row> variants = {{"paper's gains", paper.gains(c), {}}};
-            if (!found[p].empty()) variants.push_back({"found (pso:paper)", found[p], {}});
-            for (auto& v : variants) {
-                v.ev = evaluate_scenario(sc, c, v.gains);
-                const auto& m = v.ev.metrics;
-                md += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                                  controller_name(c), v.label,
-                                  fmt_opt(paper.metric(paper_table, c, "settling_time")),
-                                  m ? fmt_opt(m->settling_time, "{:.3f}") : "diverged",
-                                  fmt_opt(paper.metric(paper_table, c, "steady_state_error_deg")),
-                                  m ? fmt::format("{:.3g}", m->steady_state_error_deg) : "–",
-                                  fmt_opt(paper.metric(paper_table, c, "rmse")),
-                                  m ? fmt::format("{:.4f}", m->rmse) : "–",
-                                  m ? fmt::format("{:.4g}", m->itae) : "–",
-                                  m ? fmt::format("{:.4g}", m->chattering) : "–");
-                rows.push_back(
-                    {{"controller", std::string(controller_name(c))},
-                     {"gains_label", v.label},
-                     {"gains", v.gains},
-                     {"scenario", sc.name},
-                     {"cost", optional_number(v.ev.cost)},
-                     {"metrics", m ? metrics_json(*m) : nlohmann::ordered_json(nullptr)},
-                     {"paper",
-                      {{"settling_time",
-                        optional_number(paper.metric(paper_table, c, "settling_time"))},
-                       {"steady_state_error_deg",
-                        optional_number(paper.metric(paper_table, c, "steady_state_error_deg"))},
-                       {"rmse", optional_number(paper.metric(paper_table, c, "rmse"))}}}});
-            }
+ReportSection metric_table(const PaperTables& paper, const Suite& suite,
+                           const std::vector<std::vector<double>>& found,
+                           std::size_t scenario_index, const char* paper_table,
+                           const std::string& title,
+                           const std::vector<ControllerKind>& controllers) {
+    const std::size_t nc = paper_controllers().size();
+    std::string md = fmt::format(
+        "\n## {}\n\n| controller | gains | settling time (s): paper | ours | steady-state "
+        "error (°): paper | ours | "
+        "RMSE (rad): paper | ours | ITAE | chattering ΣΔu (V) "
+        "|\n|---|---|---|---|---|---|---|---|---|---|\n",
+        title);
+    auto rows = nlohmann::ordered_json::array();
+    for (ControllerKind c : controllers) {
+        const std::size_t p = scenario_index * nc + paper_index(c);
+        const Scenario& sc = suite.problems[p].scenario;
+        std::vector<Row> variants = {{"paper's gains", paper.gains(c), {}}};
+        if (!found[p].empty()) variants.push_back({"found (pso:paper)", found[p], {}});
+        for (auto& v : variants) {
+            v.ev = evaluate_scenario(sc, c, v.gains);
+            const auto& m = v.ev.metrics;
+            md += fmt::format(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", controller_name(c),
+                v.label, fmt_opt(paper.metric(paper_table, c, "settling_time")),
+                m ? fmt_opt(m->settling_time, "{:.3f}") : "diverged",
+                fmt_opt(paper.metric(paper_table, c, "steady_state_error_deg")),
+                m ? fmt::format("{:.3g}", m->steady_state_error_deg) : "–",
+                fmt_opt(paper.metric(paper_table, c, "rmse")),
+                m ? fmt::format("{:.4f}", m->rmse) : "–", m ? fmt::format("{:.4g}", m->itae) : "–",
+                m ? fmt::format("{:.4g}", m->chattering) : "–");
+            rows.push_back(
+                {{"controller", std::string(controller_name(c))},
+                 {"gains_label", v.label},
+                 {"gains", v.gains},
+                 {"scenario", sc.name},
+                 {"cost", optional_number(v.ev.cost)},
+                 {"metrics", m ? metrics_json(*m) : nlohmann::ordered_json(nullptr)},
+                 {"paper",
+                  {{"settling_time",
+                    optional_number(paper.metric(paper_table, c, "settling_time"))},
+                   {"steady_state_error_deg",
+                    optional_number(paper.metric(paper_table, c, "steady_state_error_deg"))},
+                   {"rmse", optional_number(paper.metric(paper_table, c, "rmse"))}}}});
         }
-        return rows;
-    };
-    report["table4"] =
-        metric_table(0, "table4_nominal", "Table 4: Scenario I (`paper-nominal`)",
-                     {controller_kind("stsmc"), controller_kind("smc"), controller_kind("astsmc")});
-    report["table5"] =
-        metric_table(1, "table5_load", "Table 5: Scenario II (`paper-load`)",
-                     {controller_kind("astsmc"), controller_kind("stsmc"), controller_kind("smc")});
-    md +=
-        "\nSettling time: 2 % band of the step; steady-state error: mean |e| over the last 0.5 s "
-        "(docs/model.md §7). "
-        "The paper does not state its reference, horizon or load, so its numbers are context, not "
-        "a target.\n";
+    }
+    return {md, rows};
+}
 
-    // ---- w = 1.4 against Clerc's constants
-    md +=
+ReportSection w_comparison(const SuiteRun& run) {
+    std::string md =
         "\n## Does w = 1.4 serve PSO? (`pso:paper` against `pso:clerc`, same seeds and budget)\n\n"
         "| problem | pso:paper median ITAE | pso:clerc median ITAE | Mann–Whitney p "
         "|\n|---|---|---|---|\n";
     auto wtable = nlohmann::ordered_json::array();
-    for (std::size_t p = 0; p < suite.problems.size(); ++p) {
+    for (std::size_t p = 0; p < run.suite.problems.size(); ++p) {
         const std::vector<double> a = final_costs(runs_of(run, p, 0)),
                                   b = final_costs(runs_of(run, p, 1));
         if (a.empty() || b.empty()) continue;
         const double pval = opt::stats::mann_whitney_u(a, b).p_two_sided;
-        md += fmt::format("| {} | {:.5g} | {:.5g} | {:.3g} |\n", suite.problems[p].id,
+        md += fmt::format("| {} | {:.5g} | {:.5g} | {:.3g} |\n", run.suite.problems[p].id,
                           opt::stats::median(a), opt::stats::median(b), pval);
-        wtable.push_back({{"problem", suite.problems[p].id},
+        wtable.push_back({{"problem", run.suite.problems[p].id},
                           {"pso_paper_median", opt::stats::median(a)},
                           {"pso_clerc_median", opt::stats::median(b)},
                           {"p", pval}});
     }
-    report["w_comparison"] = wtable;
+    return {md, wtable};
+}
 
-    // ---- Data for the figures: histories and trajectories
-    const std::string data = o.out_dir + "/data";
+void write_figure_data(const SuiteRun& run, const PaperTables& paper,
+                       const std::vector<std::vector<double>>& found, const std::string& out_dir) {
+    const std::string data = out_dir + "/data";
+    const Suite& suite = run.suite;
     for (const auto& r : run.runs)
         if (!r.result.history.empty())
             write_file_atomically(fmt::format("{}/history_{}_{}_{}_seed{}.csv", data,
@@ -282,9 +372,6 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
                         controller_name(suite.problems[p].controller)),
             csv);
     }
-    auto traj_name = [](const std::string& scenario, ControllerKind c, const char* which) {
-        return fmt::format("traj_{}_{}_{}", file_name_part(scenario), controller_name(c), which);
-    };
     nlohmann::ordered_json trajectories;
     for (std::size_t p = 0; p < suite.problems.size(); ++p) {
         const auto& prob = suite.problems[p];
@@ -301,122 +388,39 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         }
     }
     write_file_atomically(data + "/trajectories.json", trajectories.dump() + "\n");
+}
 
-    // ---- Figures
-    struct Figure {
-        std::string file, caption;
-    };
-    std::vector<Figure> figures;
-    for (std::size_t ci = 0; ci < nc; ++ci) {
-        const std::string c(controller_name(kControllers[ci]));
-        const std::string fig_file = fmt::format("fig{:02}_cost_{}", 3 + ci, c);
-        const std::string body = fmt::format(
-            "set title 'Cost (ITAE) against iteration, {0}: median of {1} seeds, band = min to "
-            "max' noenhanced\n"
-            "set xlabel 'PSO iteration'\nset ylabel 'best ITAE so far (rad s^2)'\nset logscale y\n"
-            "plot 'data/cost_paper-nominal_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
-            "'#1f77b4' fs transparent solid 0.2 notitle, \\\n"
-            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'paper-nominal "
-            "(Scenario I)', \\\n"
-            "     'data/cost_paper-load_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
-            "'#d62728' fs transparent solid 0.2 notitle, \\\n"
-            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'paper-load (Scenario "
-            "II)'",
-            c, o.seeds);
-        render_plot(o.out_dir, fig_file, body);
-        figures.push_back(
-            {fig_file, fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
-    }
-    auto response_plot = [&](const std::string& file, const std::string& scenario,
-                             std::vector<ControllerKind> cs, const std::string& caption) {
-        std::string th = "plot ", om = "plot ";
-        const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
-        bool first = true;
-        for (std::size_t i = 0; i < cs.size(); ++i) {
-            const std::string c(controller_name(cs[i]));
-            for (const char* which : {"paper", "found"}) {
-                const std::string f = "data/" + traj_name(scenario, cs[i], which) + ".csv";
-                if (!fs::exists(o.out_dir + "/" + f)) continue;
-                const std::string style =
-                    fmt::format("with lines lw 2 lc rgb '{}' dt {} title '{} ({} gains)'",
-                                colours[i], std::string(which) == "paper" ? 1 : 2, c, which);
-                th += fmt::format("{}'{}' skip 1 using 1:($2*180/pi) {}",
-                                  first ? "" : ", \\\n     ", f, style);
-                om +=
-                    fmt::format("{}'{}' skip 1 using 1:3 {}", first ? "" : ", \\\n     ", f, style);
-                first = false;
-            }
-        }
-        th += fmt::format(
-            ", \\\n     'data/{}.csv' skip 1 using 1:($4*180/pi) with lines lw 1 lc rgb 'black' dt "
-            "3 title 'reference'",
-            traj_name(scenario, cs[0], "paper"));
-        const std::string body = fmt::format(
-            "set multiplot layout 2,1 title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel "
-            "'angle θ (deg)'\n{}\n"
-            "set ylabel 'angular velocity dθ/dt (rad/s)'\n{}\nunset multiplot",
-            caption, th, om);
-        render_plot(o.out_dir, file, body, 900, 800);
-        figures.push_back({file, caption});
-    };
-    auto control_plot = [&](const std::string& file, const std::string& scenario, ControllerKind c,
-                            const std::string& caption) {
-        std::string body = fmt::format(
-            "set title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel 'control u (V)'\nplot ",
-            caption);
-        body += fmt::format(
-            "'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#1f77b4' title 'paper gains'",
-            traj_name(scenario, c, "paper"));
-        if (fs::exists(o.out_dir + "/data/" + traj_name(scenario, c, "found") + ".csv"))
-            body += fmt::format(
-                ", \\\n     'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#d62728' title "
-                "'found gains'",
-                traj_name(scenario, c, "found"));
-        render_plot(o.out_dir, file, body);
-        figures.push_back({file, caption});
-    };
-    response_plot("fig06_response_nominal", "paper-nominal",
-                  {controller_kind("smc"), controller_kind("stsmc")},
-                  "Fig 6: Scenario I responses, SMC and STSMC");
-    control_plot("fig07_u_smc_nominal", "paper-nominal", controller_kind("smc"),
-                 "Fig 7: control signal, SMC, Scenario I");
-    control_plot("fig08_u_stsmc_nominal", "paper-nominal", controller_kind("stsmc"),
-                 "Fig 8: control signal, STSMC, Scenario I");
-    response_plot("fig09_response_load", "paper-load",
-                  {controller_kind("smc"), controller_kind("stsmc"), controller_kind("astsmc")},
-                  "Fig 9: Scenario II responses under a 0.1 N·m load from 1 s");
-    control_plot("fig10_u_smc_load", "paper-load", controller_kind("smc"),
-                 "Fig 10: control signal, SMC, Scenario II");
-    control_plot("fig11_u_stsmc_load", "paper-load", controller_kind("stsmc"),
-                 "Fig 11: control signal, STSMC, Scenario II");
-    control_plot("fig11b_u_astsmc_load", "paper-load", controller_kind("astsmc"),
-                 "Fig 11b: control signal, ASTSMC, Scenario II");
-    {
-        std::string body =
-            "set title 'Fig 12: disturbance estimate of ASTSMC against the true load, Scenario II' "
-            "noenhanced\n"
-            "set xlabel 'time (s)'\nset ylabel 'torque (N m)'\nset key bottom right\nplot ";
-        const ControllerKind astsmc = controller_kind("astsmc");
-        const Scenario& load = suite.problems[nc + paper_index(astsmc)].scenario;
-        const std::size_t phi = trajectory_column(astsmc, load, "phi"),
-                          phihat = trajectory_column(astsmc, load, "phihat");
-        body += fmt::format(
-            "'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb 'black' title 'true φ', \\\n",
-            traj_name("paper-load", astsmc, "paper"), phi);
-        body += fmt::format(
-            "     '' skip 1 using 1:{} with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper "
-            "gains)'",
-            phihat);
-        if (fs::exists(o.out_dir + "/data/" +
-                       traj_name("paper-load", controller_kind("astsmc"), "found") + ".csv"))
-            body += fmt::format(
-                ", \\\n     'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' title "
-                "'estimate φ̂ (found gains)'",
-                traj_name("paper-load", astsmc, "found"), phihat);
-        render_plot(o.out_dir, "fig12_phihat", body);
-        figures.push_back({"fig12_phihat", "Fig 12: φ̂ against φ (ASTSMC, Scenario II)"});
-    }
-    md +=
+std::vector<Figure> render_figures(const std::string& out_dir, const Suite& suite,
+                                   std::size_t seeds) {
+    std::vector<Figure> figures = cost_figures(out_dir, seeds);
+    figures.push_back(response_figure(out_dir, "fig06_response_nominal", "paper-nominal",
+                                      {controller_kind("smc"), controller_kind("stsmc")},
+                                      "Fig 6: Scenario I responses, SMC and STSMC"));
+    figures.push_back(control_figure(out_dir, "fig07_u_smc_nominal", "paper-nominal",
+                                     controller_kind("smc"),
+                                     "Fig 7: control signal, SMC, Scenario I"));
+    figures.push_back(control_figure(out_dir, "fig08_u_stsmc_nominal", "paper-nominal",
+                                     controller_kind("stsmc"),
+                                     "Fig 8: control signal, STSMC, Scenario I"));
+    figures.push_back(response_figure(
+        out_dir, "fig09_response_load", "paper-load",
+        {controller_kind("smc"), controller_kind("stsmc"), controller_kind("astsmc")},
+        "Fig 9: Scenario II responses under a 0.1 N·m load from 1 s"));
+    figures.push_back(control_figure(out_dir, "fig10_u_smc_load", "paper-load",
+                                     controller_kind("smc"),
+                                     "Fig 10: control signal, SMC, Scenario II"));
+    figures.push_back(control_figure(out_dir, "fig11_u_stsmc_load", "paper-load",
+                                     controller_kind("stsmc"),
+                                     "Fig 11: control signal, STSMC, Scenario II"));
+    figures.push_back(control_figure(out_dir, "fig11b_u_astsmc_load", "paper-load",
+                                     controller_kind("astsmc"),
+                                     "Fig 11b: control signal, ASTSMC, Scenario II"));
+    figures.push_back(phihat_figure(out_dir, suite));
+    return figures;
+}
+
+ReportSection figures_section(const std::vector<Figure>& figures) {
+    std::string md =
         "\n## Figures\n\nEach PNG has its gnuplot script (`.gp`) beside it; the data are in "
         "`data/` (CSV, and "
         "`data/trajectories.json`).\n\n";
@@ -426,7 +430,45 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         figs.push_back(
             {{"file", f.file + ".png"}, {"script", f.file + ".gp"}, {"caption", f.caption}});
     }
-    report["figures"] = figs;
+    return {md, figs};
+}
+
+int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
+    const PaperTables paper = load_paper_tables();
+    std::error_code ec;
+    fs::create_directories(o.out_dir + "/data", ec);
+    if (ec) throw UsageError("--out", o.out_dir + ": cannot create: " + ec.message());
+    const Suite suite = reproduce_suite(o);
+    const SuiteRun run = run_suite(suite, o.threads, cancel, !o.quiet);
+    const auto found = median_gains(run);
+
+    nlohmann::ordered_json report;
+    report["seeds"] = suite.seeds;
+    report["max_evals"] = o.max_evals;
+    report["wall_time_s"] = run.wall_time_s;
+    std::string md = report_intro(o, run.wall_time_s);
+    const auto add = [&](const char* key, ReportSection section) {
+        md += section.markdown;
+        report[key] = std::move(section.json);
+    };
+    add("table3", gains_table(paper, run, found));
+    add("table4",
+        metric_table(
+            paper, suite, found, 0, "table4_nominal", "Table 4: Scenario I (`paper-nominal`)",
+            {controller_kind("stsmc"), controller_kind("smc"), controller_kind("astsmc")}));
+    add("table5",
+        metric_table(
+            paper, suite, found, 1, "table5_load", "Table 5: Scenario II (`paper-load`)",
+            {controller_kind("astsmc"), controller_kind("stsmc"), controller_kind("smc")}));
+    md +=
+        "\nSettling time: 2 % band of the step; steady-state error: mean |e| over the last 0.5 s "
+        "(docs/model.md §7). "
+        "The paper does not state its reference, horizon or load, so its numbers are context, not "
+        "a target.\n";
+
+    add("w_comparison", w_comparison(run));
+    write_figure_data(run, paper, found, o.out_dir);
+    add("figures", figures_section(render_figures(o.out_dir, suite, o.seeds)));
     write_file_atomically(o.out_dir + "/report.md", md);
     write_file_atomically(o.out_dir + "/report.json", report.dump(2) + "\n");
     if (!o.quiet) std::fputs(md.substr(0, md.find("\n## Figures")).c_str(), stdout);
