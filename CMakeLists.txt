@@ -28,8 +28,14 @@ if(TUNER_WERROR)
   add_compile_options(-Werror)
 endif()
 if(TUNER_SANITIZE)
-  add_compile_options(-fsanitize=${TUNER_SANITIZE} -fno-omit-frame-pointer -g)
+  add_compile_options(-fsanitize=${TUNER_SANITIZE} -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${TUNER_SANITIZE})
+  # Debug information for the reports' stack traces, unless the flags choose a level already
+  # (scripts/sanitize.sh: -g1, line tables only, which compiles about a third faster than -g).
+  string(TOUPPER "${CMAKE_BUILD_TYPE}" tuner_build_type)
+  if(NOT " ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${tuner_build_type}}" MATCHES " -g")
+    add_compile_options(-g)
+  endif()
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

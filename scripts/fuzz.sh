@@ -73,17 +73,30 @@ export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=$leaks:symbol
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 
 mkdir -p "$build/artifacts"
-status=0
-for t in "${targets[@]}"; do
-  case "$t" in
+
+# The targets run at once, each on one core (libFuzzer's default is one process, one thread), as
+# many at a time as FUZZ_JOBS (default: the number of cores), so on 2 cores the two targets take
+# the time of one. Each still gets its full time and so, on an idle machine, the same number of
+# executions as when run alone.
+parallel="${FUZZ_JOBS:-$(nproc)}"
+if ! [[ "$parallel" =~ ^[0-9]+$ ]] || [ "$parallel" -lt 1 ]; then
+  echo "fuzz: FUZZ_JOBS must be a positive integer" >&2
+  exit 2
+fi
+target_setup() {  # sets seeds, dict, max_len for target $1
+  case "$1" in
     fuzz_scenario) seeds=tests/fuzz/corpus/scenario; dict=tests/fuzz/scenario.dict; max_len=8192 ;;
     fuzz_cli) seeds=tests/fuzz/corpus/cli; dict=tests/fuzz/cli.dict; max_len=1024 ;;
-    *) echo "fuzz: unknown target $t" >&2; exit 2 ;;
+    *) echo "fuzz: unknown target $1" >&2; exit 2 ;;
   esac
-  work="$build/corpus/$t"
+}
+for t in "${targets[@]}"; do target_setup "$t"; done  # unknown names fail before any run
+
+run_target() {  # runs target $1; its exit code goes to $build/$1.rc, its seconds to $build/$1.secs
+  local t="$1" work="$build/corpus/$1" log="$build/$1.log" start rc
+  target_setup "$t"
   mkdir -p "$work"
-  log="$build/$t.log"
-  rm -f "$build/artifacts/$t-"*
+  rm -f "$build/artifacts/$t-"* "$build/$t.rc" "$build/$t.secs"
   echo "fuzz: $t for ${seconds} s (log: $log)"
   start=$(date +%s)
   # -close_fd_mask=3: the targets' own stdout/stderr (usage messages by the thousand) are dropped;
@@ -94,15 +107,33 @@ for t in "${targets[@]}"; do
     -detect_leaks="$leaks" "${seed_flag[@]}" "$work" "$seeds" >"$log" 2>&1
   rc=$?
   set -e
-  end=$(date +%s)
+  echo "$rc" >"$build/$t.rc"
+  echo "$(($(date +%s) - start))" >"$build/$t.secs"
+}
+
+pids=()
+for t in "${targets[@]}"; do
+  while [ "$(jobs -rp | wc -l)" -ge "$parallel" ]; do wait -n || true; done
+  run_target "$t" &
+  pids+=($!)
+done
+for p in "${pids[@]}"; do wait "$p" || true; done
+
+status=0
+for t in "${targets[@]}"; do
+  target_setup "$t"
+  work="$build/corpus/$t"
+  log="$build/$t.log"
+  rc=$(cat "$build/$t.rc" 2>/dev/null || echo "?")
+  secs=$(cat "$build/$t.secs" 2>/dev/null || echo "?")
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
   speed=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)
   cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*')
   crashes=$(find "$build/artifacts" -name "$t-*" -type f | wc -l)
   corpus=$(find "$work" -type f | wc -l)
-  echo "fuzz: $t: ${runs:-?} executions in $((end - start)) s (${speed:-?}/s), coverage ${cov:-?} edges," \
+  echo "fuzz: $t: ${runs:-?} executions in $secs s (${speed:-?}/s), coverage ${cov:-?} edges," \
        "corpus $corpus new + $(find "$seeds" -type f | wc -l) seeds, $crashes crash file(s), exit $rc"
-  if [ "$rc" -ne 0 ] || [ "$crashes" -ne 0 ]; then
+  if [ "$rc" != 0 ] || [ "$crashes" -ne 0 ]; then
     status=1
     echo "fuzz: $t FAILED; the report:" >&2
     grep -E -A40 'ERROR: |runtime error|deadly signal|Test unit written|==[0-9]+==' "$log" | head -80 >&2 || tail -40 "$log" >&2

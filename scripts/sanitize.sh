@@ -39,15 +39,19 @@ elapsed() { echo "$(( $(date +%s) - $1 ))"; }
 asan_timeout_scale="${TUNER_TEST_TIMEOUT_SCALE:-4}"
 tsan_timeout_scale="${TUNER_TEST_TIMEOUT_SCALE:-6}"
 
-configure_and_build() {  # folder, TUNER_SANITIZE, extra flags
+configure_and_build() {  # folder, TUNER_SANITIZE, extra flags, [more cmake arguments]
   local dir="$1" sanitizers="$2" flags="$3"
-  echo "sanitize: configuring $dir (TUNER_SANITIZE=$sanitizers)"
-  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g -DNDEBUG" \
-    -DTUNER_SANITIZE="$sanitizers" -DCMAKE_CXX_FLAGS="$flags" \
+  shift 3
+  echo "sanitize: configuring $dir (TUNER_SANITIZE=$sanitizers${*:+ $*})"
+  # -g1: line tables, enough for the reports' stack traces (file:line), and a third less compile
+  # time than -g (measured on tests/test_tuning.cpp under ASan: 33 s against 45 s of CPU).
+  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+    -DTUNER_SANITIZE="$sanitizers" -DCMAKE_CXX_FLAGS="$flags" "$@" \
     -DTUNER_BUILD_BENCHMARKS=OFF -DTUNER_BUILD_TESTS=ON >"$dir.configure.log" 2>&1 ||
     { cat "$dir.configure.log" >&2; return 1; }
   echo "sanitize: building $dir"
-  cmake --build "$dir" -j"$jobs" >"$dir.build.log" 2>&1 || { tail -60 "$dir.build.log" >&2; return 1; }
+  local TIMEFORMAT="sanitize: $dir built in %0R s (CPU %0U s user + %0S s sys)"
+  time cmake --build "$dir" -j"$jobs" >"$dir.build.log" 2>&1 || { tail -60 "$dir.build.log" >&2; return 1; }
 }
 
 # LeakSanitizer needs ptrace-like thread suspension, which some containers forbid; probe it with
@@ -68,23 +72,27 @@ lsan_works() {
 run_asan() {
   local t0
   t0=$(date +%s)
-  # float-cast-overflow is UB but not part of GCC's -fsanitize=undefined: added. Left out:
-  # pointer-overflow, alignment and null. With GCC 12 they and ASan together make the batched
-  # SIMD rollout kernel (core/rollout_kernel.hpp, core/lanes.hpp) ~35x slower than a normal build
-  # instead of ~10x (measured: 300 evaluations 1.25 s against 0.33 s; 0.035 s unsanitized), which
-  # would put this pass far over its time budget; ASan itself reports any null or wild pointer
-  # that is dereferenced, and the fuzz build (clang) keeps all three. TUNER_SANITIZE is a list
-  # here: the root CMakeLists puts "-fsanitize=" before it, so the second item becomes its own
-  # flag, after -fsanitize=address,undefined (GCC applies -f[no-]sanitize in order).
-  configure_and_build build-asan "address,undefined;-fno-sanitize=pointer-overflow,alignment,null" \
-    "-fsanitize=float-cast-overflow -fno-sanitize-recover=all"
+  # float-cast-overflow is UB but not part of GCC's -fsanitize=undefined: added. The batched SIMD
+  # kernel (core/batch_kernel.cpp, its generic, AVX2 and AVX-512 objects; core/CMakeLists.txt,
+  # TUNER_KERNEL_NO_SANITIZE) is compiled without ASan and without UBSan's pointer-overflow,
+  # alignment and null checks, and keeps the rest of UBSan (signed overflow, float-cast-overflow,
+  # bounds, shifts, ...). Under ASan each of its vector loads and stores is a library call
+  # (__asan_loadN/__asan_storeN), and with GCC 12 those three checks on top made the kernel ~35x
+  # slower than a normal build (300 evaluations 1.25 s against 0.035 s): the pass spent most of its
+  # time there. The same template instantiated for one lane (core/simulator.cpp: rollout, simulate,
+  # the scalar reference the batched kernel is checked against bit for bit) and everything else
+  # keep ASan and all of UBSan; the fuzz build (clang) keeps all of it in the kernel too.
+  configure_and_build build-asan "address,undefined" \
+    "-fsanitize=float-cast-overflow -fno-sanitize-recover=all" \
+    -DTUNER_KERNEL_NO_SANITIZE="address,pointer-overflow,alignment,null"
   local leaks=0
   if lsan_works; then leaks=1; else echo "sanitize: LeakSanitizer does not work here; detect_leaks=0"; fi
   export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=$leaks:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1:symbolize=1"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:symbolize=1"
   export TUNER_TEST_TIMEOUT_SCALE="$asan_timeout_scale"
   echo "sanitize: build-asan: running the test suite (ASAN_OPTIONS=$ASAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
-  ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -LE reference \
+  local TIMEFORMAT="sanitize: build-asan tests ran in %0R s (CPU %0U s user + %0S s sys)"
+  time ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -LE reference \
     "${extra_ctest[@]}"
   echo "sanitize: asan pass clean in $(elapsed "$t0") s"
 }
@@ -189,7 +197,8 @@ run_tsan() {
   local threaded='^((CostEngine|BatchCostEngine|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce|Serve|ServeLoad)\.|ServeStore\.(AStoreFailure|AnEndTheStore|OneEventStream))'
   export TUNER_TEST_TIMEOUT_SCALE="$tsan_timeout_scale"
   echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
-  ctest --test-dir build-tsan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
+  local TIMEFORMAT="sanitize: build-tsan tests ran in %0R s (CPU %0U s user + %0S s sys)"
+  time ctest --test-dir build-tsan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
     "${extra_ctest[@]}"
   echo "sanitize: tsan pass clean in $(elapsed "$t0") s"
 }
