@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The test suite under sanitizers, each in its own build folder:
 #
-#   bash scripts/sanitize.sh asan   # build-asan: AddressSanitizer + UndefinedBehaviorSanitizer
-#                                   # (+ LeakSanitizer where it works), the whole ctest suite
-#   bash scripts/sanitize.sh tsan   # build-tsan: ThreadSanitizer, the tests that run threads
+#   bash scripts/sanitize.sh asan   # build-asan (clang): AddressSanitizer + UndefinedBehavior-
+#                                   # Sanitizer (+ LeakSanitizer where it works), the ctest suite
+#   bash scripts/sanitize.sh tsan   # build-tsan (GCC): ThreadSanitizer, the tests that run threads
 #   bash scripts/sanitize.sh all    # both (the default; what .ci/run does)
 #
 # Every report is fatal (halt_on_error, -fno-sanitize-recover), so a finding fails its test and
@@ -39,19 +39,34 @@ elapsed() { echo "$(( $(date +%s) - $1 ))"; }
 asan_timeout_scale="${TUNER_TEST_TIMEOUT_SCALE:-4}"
 tsan_timeout_scale="${TUNER_TEST_TIMEOUT_SCALE:-6}"
 
-configure_and_build() {  # folder, TUNER_SANITIZE, extra flags, [more cmake arguments]
-  local dir="$1" sanitizers="$2" flags="$3"
-  shift 3
-  echo "sanitize: configuring $dir (TUNER_SANITIZE=$sanitizers${*:+ $*})"
+configure_and_build() {  # folder, C++ compiler, TUNER_SANITIZE, extra flags, [more cmake arguments]
+  local dir="$1" cxx="$2" sanitizers="$3" flags="$4"
+  shift 4
+  echo "sanitize: configuring $dir ($cxx, TUNER_SANITIZE=$sanitizers${*:+ $*})"
+  # A folder configured with another compiler is configured anew (CMake cannot switch in place).
+  if [ -f "$dir/CMakeCache.txt" ] &&
+     ! grep -qx "CMAKE_CXX_COMPILER:[A-Z]*=$cxx" "$dir/CMakeCache.txt"; then
+    rm -rf "$dir/CMakeCache.txt" "$dir/CMakeFiles"
+  fi
   # -g1: line tables, enough for the reports' stack traces (file:line), and a third less compile
-  # time than -g (measured on tests/test_tuning.cpp under ASan: 33 s against 45 s of CPU).
-  cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+  # time than -g (measured on tests/test_tuning.cpp under GCC's ASan: 33 s against 45 s of CPU).
+  cmake -S . -B "$dir" -DCMAKE_CXX_COMPILER="$cxx" \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
     -DTUNER_SANITIZE="$sanitizers" -DCMAKE_CXX_FLAGS="$flags" "$@" \
     -DTUNER_BUILD_BENCHMARKS=OFF -DTUNER_BUILD_TESTS=ON >"$dir.configure.log" 2>&1 ||
     { cat "$dir.configure.log" >&2; return 1; }
   echo "sanitize: building $dir"
   local TIMEFORMAT="sanitize: $dir built in %0R s (CPU %0U s user + %0S s sys)"
   time cmake --build "$dir" -j"$jobs" >"$dir.build.log" 2>&1 || { tail -60 "$dir.build.log" >&2; return 1; }
+}
+
+find_clang() {  # prints the path of clang++ (Debian 12: clang-14)
+  local c
+  for c in clang++ clang++-14; do
+    if command -v "$c" >/dev/null 2>&1; then command -v "$c"; return 0; fi
+  done
+  echo "sanitize: clang++ not found (bash scripts/setup.sh installs clang and libclang-rt-14-dev)" >&2
+  return 1
 }
 
 # LeakSanitizer needs ptrace-like thread suspension, which some containers forbid; probe it with
@@ -72,19 +87,22 @@ lsan_works() {
 run_asan() {
   local t0
   t0=$(date +%s)
-  # float-cast-overflow is UB but not part of GCC's -fsanitize=undefined: added. The batched SIMD
-  # kernel (core/batch_kernel.cpp, its generic, AVX2 and AVX-512 objects; core/CMakeLists.txt,
-  # TUNER_KERNEL_NO_SANITIZE) is compiled without ASan and without UBSan's pointer-overflow,
-  # alignment and null checks, and keeps the rest of UBSan (signed overflow, float-cast-overflow,
-  # bounds, shifts, ...). Under ASan each of its vector loads and stores is a library call
-  # (__asan_loadN/__asan_storeN), and with GCC 12 those three checks on top made the kernel ~35x
-  # slower than a normal build (300 evaluations 1.25 s against 0.035 s): the pass spent most of its
-  # time there. The same template instantiated for one lane (core/simulator.cpp: rollout, simulate,
-  # the scalar reference the batched kernel is checked against bit for bit) and everything else
-  # keep ASan and all of UBSan; the fuzz build (clang) keeps all of it in the kernel too.
-  configure_and_build build-asan "address,undefined" \
-    "-fsanitize=float-cast-overflow -fno-sanitize-recover=all" \
-    -DTUNER_KERNEL_NO_SANITIZE="address,pointer-overflow,alignment,null"
+  # clang, not GCC: the same ASan + UBSan build compiles 2.5x faster with clang 14 than with
+  # GCC 12 (tests/test_tuning.cpp: 17 s against 41 s of CPU; GCC's UBSan alone takes 42 s), and
+  # clang's -fsanitize=undefined has the checks GCC's leaves out (float-cast-overflow) or that
+  # were left out here under GCC for speed (pointer-overflow, alignment, null). GCC stays the
+  # compiler of the normal build and of the TSan pass.
+  # The batched SIMD kernel (core/batch_kernel.cpp: its generic, AVX2 and AVX-512 objects;
+  # core/CMakeLists.txt, TUNER_KERNEL_NO_SANITIZE) is compiled without ASan but with all of UBSan.
+  # Under ASan each of its vector loads and stores is a library call (__asan_loadN/storeN): the
+  # pass spent most of its time in it (one bit-identity test took 536 s), and clang takes minutes
+  # of CPU to compile it. The same template instantiated for one lane (core/simulator.cpp: rollout,
+  # simulate, the scalar reference the batched kernel is checked against bit for bit) and all the
+  # rest of the project keep ASan.
+  local cxx
+  cxx="$(find_clang)"
+  configure_and_build build-asan "$cxx" "address,undefined" "-fno-sanitize-recover=all" \
+    -DTUNER_KERNEL_NO_SANITIZE=address
   local leaks=0
   if lsan_works; then leaks=1; else echo "sanitize: LeakSanitizer does not work here; detect_leaks=0"; fi
   export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=$leaks:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1:symbolize=1"
@@ -180,7 +198,7 @@ C
 run_tsan() {
   local t0
   t0=$(date +%s)
-  configure_and_build build-tsan thread "-DTBB_USE_PROFILING_TOOLS=2"
+  configure_and_build build-tsan "$(command -v c++)" thread "-DTBB_USE_PROFILING_TOOLS=2"
   write_itt_bridge "$root/build-tsan/tsan_itt_bridge"
   if ! grep -q "TBB_VERSION_MAJOR 2021" /usr/include/oneapi/tbb/version.h 2>/dev/null; then
     echo "sanitize: warning: the ITT bridge was written for oneTBB 2021; check its wrappers" >&2

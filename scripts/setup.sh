@@ -11,8 +11,9 @@ packages=(
   python3 gnuplot-nox
   # the tuning service (`tuner serve`): HTTP, the SQLite job store, and its dashboard's browser test
   libcpp-httplib-dev libsqlite3-dev chromium nodejs
-  # the fuzz targets (scripts/fuzz.sh): clang and its libFuzzer runtime; the sanitizer builds
-  # (scripts/sanitize.sh) use gcc's ASan/UBSan/TSan runtimes, which build-essential brings
+  # the fuzz targets (scripts/fuzz.sh) and the ASan + UBSan pass (scripts/sanitize.sh asan):
+  # clang and its sanitizer and libFuzzer runtimes; the TSan pass uses gcc's, which
+  # build-essential brings
   clang libclang-rt-14-dev
   # the style checks: .ci/run's clang-format check of every C++ file, and .clang-tidy
   clang-format clang-tidy
