@@ -324,10 +324,11 @@ AutoOptimizer::AutoOptimizer(AutoOptions options) : options_(options) {
         !(options_.polish_fraction >= 0 && options_.polish_fraction < 1) ||
         !(options_.screen_fraction + options_.polish_fraction < 1) ||
         !(options_.sample_fraction >= 0 && options_.sample_fraction <= options_.polish_fraction) ||
-        !(options_.screen_face_share >= 0 && options_.screen_face_share <= 1))
+        !(options_.screen_face_share >= 0 && options_.screen_face_share <= 1) ||
+        !(options_.screen_linear_share >= 0 && options_.screen_linear_share <= 1))
         throw AlgorithmError(
             "auto: screening and polish shares must be in [0, 1) and sum below 1, the sampling "
-            "share at most the polish share, the face share in [0, 1]");
+            "share at most the polish share, the face and linear shares in [0, 1]");
     if (!(options_.sample_min_step > 0 && options_.sample_min_step <= options_.sample_max_step))
         throw AlgorithmError("auto: sampling steps must satisfy 0 < min <= max");
     if (!(options_.log_floor > 0 && options_.log_floor < 1))
@@ -346,13 +347,13 @@ void AutoOptimizer::run(Session& session) const {
 
     std::vector<View> views;
     views.emplace_back(problem, true, o.log_span, o.log_floor);
-    if (o.linear_view && views[0].any_log())
+    if (o.restart_views && views[0].any_log())
         views.emplace_back(problem, false, o.log_span, o.log_floor);
     std::vector<Point> archive;
     archive.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(budget, 1u << 20)));
 
-    // 1. Screening: a Latin hypercube in each view, a share of it on the faces (and the start
-    // point, if one was given).
+    // 1. Screening: a Latin hypercube, a share of it on the faces, a share through the linear
+    // view (and the start point, if one was given).
     const std::uint64_t screen_end =
         session.evaluations() +
         std::min<std::uint64_t>(
@@ -366,9 +367,8 @@ void AutoOptimizer::run(Session& session) const {
             for (std::size_t j = 0; j < d; ++j)
                 x.push_back(std::clamp((*session.x0())[j], problem.lower[j], problem.upper[j]));
         }
-        const std::size_t per_view = (total - x.size() / d) / views.size();
-        for (std::size_t v = 0; v < views.size(); ++v) {
-            const std::size_t m = v + 1 == views.size() ? total - x.size() / d : per_view;
+        {
+            const std::size_t m = total - x.size() / d;
             auto u = latin_hypercube(m, d, rng);
             // A share of the points is moved onto a face of the box: one random gain to its
             // lower or upper bound (a tuned gain often ends as large or small as allowed).
@@ -378,8 +378,16 @@ void AutoOptimizer::run(Session& session) const {
                         d - 1, static_cast<std::size_t>(rng.uniform() * static_cast<double>(d)));
                     u[i * d + j] = rng.uniform() < 0.5 ? 0.0 : 1.0;
                 }
+            // With a linear view, the first screen_linear_share of the points (a random subset:
+            // the hypercube's strata are permuted) are mapped through it, so that the screening
+            // also sees the top of the log-scaled gains' ranges.
+            const auto m_linear =
+                views.size() > 1 ? static_cast<std::size_t>(
+                                       std::floor(o.screen_linear_share * static_cast<double>(m)))
+                                 : std::size_t{0};
             for (std::size_t i = 0; i < m; ++i)
-                for (std::size_t j = 0; j < d; ++j) x.push_back(views[v].to_x(j, u[i * d + j]));
+                for (std::size_t j = 0; j < d; ++j)
+                    x.push_back(views[i < m_linear ? 1 : 0].to_x(j, u[i * d + j]));
         }
         // In chunks, so that the time limit and the cancel flag are seen during the screening.
         const std::size_t chunk = 64;
@@ -397,10 +405,12 @@ void AutoOptimizer::run(Session& session) const {
         }
     }
 
-    // 2. Tournaments: K CMA-ES runs side by side (both views, started at the best distinct
-    // points seen so far), halved by their best value after each round (successive halving),
-    // until one is left, which runs until it ends. A tournament that ends early is followed by
-    // another with twice the population, from points away from where the earlier runs ended.
+    // 2. Tournaments: K CMA-ES runs side by side (started at the best distinct points seen so
+    // far), halved by their best value after each round (successive halving), until one is
+    // left, which runs until it ends. A tournament that ends early is followed by another with
+    // twice the population, from points away from where the earlier runs ended, in the next
+    // view (the views taken in turn: a restart in the linear view hedges against the log view's
+    // bias towards small gains).
     const std::size_t lambda0 = std::max<std::size_t>(
         o.min_population,
         4 + static_cast<std::size_t>(std::floor(3.0 * std::log(static_cast<double>(d)))));
@@ -415,28 +425,30 @@ void AutoOptimizer::run(Session& session) const {
     std::size_t best_view = 0;
     for (const auto& p : archive)
         if (p.f < best.f) best = p;
-    auto distinct_starts = [&](std::size_t count) {
-        // The best archived points, each farther than 0.1 (max-norm, in its view's cube) from
-        // the starts already chosen and from where earlier runs in that view ended; the views
-        // taken in turn. Uniform points when the archive runs out.
+    auto distinct_starts = [&](std::size_t count, std::size_t v) {
+        // The best archived points, each farther than 0.1 (max-norm, in view v's cube) from the
+        // starts already chosen and from where earlier runs (in any view) ended. Uniform points
+        // when the archive runs out.
         std::vector<std::size_t> idx(archive.size());
         std::iota(idx.begin(), idx.end(), std::size_t{0});
         std::stable_sort(idx.begin(), idx.end(),
                          [&](std::size_t a, std::size_t b) { return archive[a].f < archive[b].f; });
         std::vector<std::pair<std::size_t, std::vector<double>>> chosen;
-        std::vector<std::size_t> cursor(views.size(), 0);
+        std::size_t c = 0;
         for (std::size_t k = 0; k < count; ++k) {
-            const std::size_t v = k % views.size();
             std::vector<double> u(d);
             bool found = false;
-            for (std::size_t& c = cursor[v]; c < idx.size() && !found; ++c) {
+            for (; c < idx.size() && !found; ++c) {
                 for (std::size_t j = 0; j < d; ++j) u[j] = views[v].to_u(j, archive[idx[c]].x[j]);
                 found = true;
                 auto near = [&](const std::pair<std::size_t, std::vector<double>>& e) {
-                    if (e.first != v) return false;
                     double dist = 0;
-                    for (std::size_t j = 0; j < d; ++j)
-                        dist = std::max(dist, std::abs(u[j] - e.second[j]));
+                    for (std::size_t j = 0; j < d; ++j) {
+                        const double ej =
+                            e.first == v ? e.second[j]
+                                         : views[v].to_u(j, views[e.first].to_x(j, e.second[j]));
+                        dist = std::max(dist, std::abs(u[j] - ej));
+                    }
                     return dist < 0.1;
                 };
                 if (std::any_of(chosen.begin(), chosen.end(), near) ||
@@ -462,7 +474,7 @@ void AutoOptimizer::run(Session& session) const {
         };
         while (k > 1 && left / rounds_of(k) / k < 10 * lambda) k /= 2;
         std::vector<CmaRun> runs;
-        for (const auto& [v, u] : distinct_starts(k))
+        for (const auto& [v, u] : distinct_starts(k, t % views.size()))
             runs.emplace_back(v, u, o.initial_step, lambda, o);
         std::vector<CmaRun*> alive;
         for (auto& r : runs) alive.push_back(&r);

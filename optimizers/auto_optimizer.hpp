@@ -1,9 +1,10 @@
 #pragma once
 // "auto": the project's own method for tuning boxes (README "The auto method"). In a view of the
 // box that is logarithmic for gains whose box spans decades: a screening sample, then tournaments
-// of CMA-ES runs (successive halving, restarts with a growing population) started in distinct
-// good regions of what was seen so far, a polish by CMA-ES restarts from the best point, and a
-// final sampling around it with steps of every scale. Knows nothing of the problem but its box.
+// of CMA-ES runs (successive halving, restarts with a growing population, alternately in a
+// linear view) started in distinct good regions of what was seen so far, a polish by CMA-ES
+// restarts from the best point, and a final sampling around it with steps of every scale. Knows
+// nothing of the problem but its box.
 #include "optimizers/optimizer.hpp"
 
 namespace opt {
@@ -41,8 +42,12 @@ struct AutoOptions {
     // log_floor · hi.
     double log_span = 100.0;
     double log_floor = 1e-4;
-    // Also search a linear view of the box (half the screening, every other run).
-    bool linear_view = false;
+    // When some gain has a log scale, a linear view of the box hedges against the log view's
+    // bias towards small gains: restart tournaments alternate between the log view and it (the
+    // first tournament is in the log view), and screen_linear_share of the screening points are
+    // mapped through it.
+    bool restart_views = true;
+    double screen_linear_share = 0.25;
     // A run ends when its best improved by less than this (relative) over its last
     // 10 + ceil(30 d / lambda) generations, or when its step falls under step_tolerance.
     double stagnation_rel = 1e-5;

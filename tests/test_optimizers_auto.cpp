@@ -84,6 +84,39 @@ TEST(OptAuto, FindsTheNarrowDeepBasinBesideTheBroadShallowOne) {
     }
 }
 
+// A PID-like box, (kp, ki, kd) in [0, 100] × [0, 200] × [0, 20]: in ki a broad basin at 0
+// (0.115 + 0.001·ki) and a deeper one at ki = 190 (0.047 + 2·((ki − 190)/200)², below the other
+// for ki > 127.5), which is 36 % of ki's linear range but 5 % of its log scale. Minimum 0.047 at
+// (85, 190, 5).
+double large_gain_optimum(const double* x) {
+    const double a = (x[0] - 85.0) / 100.0, c = (x[2] - 5.0) / 20.0, b = (x[1] - 190.0) / 200.0;
+    return (a * a + c * c) + std::min(0.115 + 0.001 * x[1], 0.047 + 2.0 * (b * b));
+}
+
+opt::Result run_with(const opt::AutoOptions& options, const opt::Problem& p, std::uint64_t seed) {
+    opt::RunOptions o;
+    o.seed = seed;
+    o.budget.max_evals = 3000;
+    return opt::AutoOptimizer(options).minimize(p, o);
+}
+
+TEST(OptAuto, TheLinearViewFindsALargeOptimumTheLogViewAloneMisses) {
+    const auto p = problem({0, 0, 0}, {100, 200, 20}, large_gain_optimum);
+    for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+        SCOPED_TRACE(seed);
+        const auto r = run_with(opt::AutoOptions{}, p, seed);
+        EXPECT_LE(r.best_cost - 0.047, 1e-8) << r.best_x[0] << ", " << r.best_x[1];
+    }
+    // The test can fail: in the log view alone some seeds end in the broad basin at ki = 0
+    // (6 of seeds 1-30 when measured).
+    opt::AutoOptions log_only;
+    log_only.restart_views = false;
+    std::size_t missed = 0;
+    for (std::uint64_t seed = 1; seed <= 10; ++seed)
+        if (run_with(log_only, p, seed).best_cost > 0.1) ++missed;
+    EXPECT_GT(missed, 0u);
+}
+
 TEST(OptAuto, KeepsTheEngineBusyAndSpendsTheWholeBudget) {
     // Batches of at least 8 points (the cost engine's lane width), but for those cut short at
     // the end of a phase or of the budget (at most one per phase: four phases).
@@ -110,6 +143,7 @@ TEST(OptAuto, RefusesBadSettings) {
     bad([](opt::AutoOptions& o) { o.screen_fraction = 0.6, o.polish_fraction = 0.5; });
     bad([](opt::AutoOptions& o) { o.sample_fraction = 0.5, o.polish_fraction = 0.4; });
     bad([](opt::AutoOptions& o) { o.screen_face_share = 1.5; });
+    bad([](opt::AutoOptions& o) { o.screen_linear_share = -0.5; });
     bad([](opt::AutoOptions& o) { o.sample_min_step = 0; });
     bad([](opt::AutoOptions& o) { o.sample_min_step = 0.2, o.sample_max_step = 0.1; });
     bad([](opt::AutoOptions& o) { o.log_floor = 0; });
