@@ -8,6 +8,7 @@
 #   sudo bash scripts/fresh-debian-check.sh /srv/fresh                 # HEAD of this checkout
 #   sudo bash scripts/fresh-debian-check.sh /srv/fresh --commit 1a2b3c
 #   sudo bash scripts/fresh-debian-check.sh /srv/fresh --only 2        # command 2 only
+#   sudo bash scripts/fresh-debian-check.sh /srv/fresh --only ci       # command 1, then .ci/run
 #   sudo bash scripts/fresh-debian-check.sh /srv/fresh --base-only     # just debootstrap the base
 #
 # Into the fresh system goes only what a fresh machine would have plus this machine's CA
@@ -16,7 +17,9 @@
 # install: bookworm, bookworm-updates and bookworm-security (MIRROR and SECURITY_MIRROR override
 # them). The debootstrapped base is kept in FOLDER/base and reused by later runs (delete it, or
 # give --new-base, to start from a new one); each command runs in FOLDER/cmdN, made anew from it.
-# Logs: FOLDER/cmdN.log. Exit 0 when every command run passed, 1 otherwise, 2 bad usage.
+# `--only ci` runs, in a fresh copy of its own (FOLDER/cmdci), command 1 and then `.ci/run` (which
+# runs command 2, the comparison gate, MPI, the sanitizers and the fuzzers): CI as it would run on
+# a fresh Debian 12 with nothing cached, and the time it takes there. Logs: FOLDER/cmdN.log. Exit 0 when every command run passed, 1 otherwise, 2 bad usage.
 #
 # "Passed" means: command 1 exits 0 and prints the tuner's result; command 2 exits 0 and ctest
 # ran every test, none failed and none was skipped (a skipped test, e.g. the browser test without
@@ -24,7 +27,7 @@
 set -euo pipefail
 
 usage() {
-  echo "usage: bash scripts/fresh-debian-check.sh FOLDER [--commit REV] [--only 1|2] [--new-base] [--base-only]" >&2
+  echo "usage: bash scripts/fresh-debian-check.sh FOLDER [--commit REV] [--only 1|2|ci] [--new-base] [--base-only]" >&2
   exit 2
 }
 
@@ -38,7 +41,7 @@ base_only=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --commit) [ $# -ge 2 ] || usage; commit="$2"; shift 2 ;;
-    --only) [ $# -ge 2 ] && [[ "$2" =~ ^[12]$ ]] || usage; only="$2"; shift 2 ;;
+    --only) [ $# -ge 2 ] && [[ "$2" =~ ^([12]|ci)$ ]] || usage; only="$2"; shift 2 ;;
     --new-base) new_base=1; shift ;;
     --base-only) base_only=1; shift ;;
     *) usage ;;
@@ -136,9 +139,14 @@ readme_command() {
 
 run_command() {  # N
   local n="$1" root="$folder/cmd$1" log="$folder/cmd$1.log" cmd t0 rc
-  cmd="$(readme_command "$n")"
+  if [ "$n" = ci ]; then
+    cmd="$(readme_command 1)"
+    [ -n "$cmd" ] && cmd="$cmd && bash .ci/run"
+  else
+    cmd="$(readme_command "$n")"
+  fi
   if [ -z "$cmd" ]; then
-    echo "fresh-debian-check: README.md at $rev has no command $n under \"Two commands\"" >&2
+    echo "fresh-debian-check: README.md at $rev has no command ${n/ci/1} under \"Two commands\"" >&2
     return 1
   fi
   [ -d "$root" ] && safe_rm "$root"
@@ -187,14 +195,24 @@ check_2() {
   fi
 }
 
+check_ci() {
+  local log="$folder/cmdci.log" rc=0
+  run_command ci || rc=$?
+  if [ "$rc" -eq 0 ] && grep -q "best cost" "$log" && grep -q "^ci: all passes passed" "$log"; then
+    verdict[ci]="PASS: command 1 tuned, every pass of .ci/run passed"
+  else
+    verdict[ci]="FAIL: exit $rc (see $log)"
+  fi
+}
+
 echo "fresh-debian-check: commit $rev of $repo"
 status=0
-for n in 1 2; do
-  if [ -z "$only" ] || [ "$only" = "$n" ]; then "check_$n"; fi
+for n in 1 2 ci; do
+  if { [ -z "$only" ] && [ "$n" != ci ]; } || [ "$only" = "$n" ]; then "check_$n"; fi
 done
 echo
 echo "fresh-debian-check: commit $rev, Debian $(cat "$base/etc/debian_version") minbase"
-for n in 1 2; do
+for n in 1 2 ci; do
   if [ -n "${verdict[$n]:-}" ]; then
     echo "  command $n: ${verdict[$n]}"
     case "${verdict[$n]}" in PASS*) ;; *) status=1 ;; esac
@@ -202,5 +220,8 @@ for n in 1 2; do
 done
 if [ -f "$folder/cmd2.log" ] && [ -z "$only" -o "$only" = 2 ]; then
   sed -n '/--- versions in the fresh system/,$p' "$folder/cmd2.log" | sed 's/^/  /'
+fi
+if [ "$only" = ci ] && [ -f "$folder/cmdci.log" ]; then
+  grep '^ci:   ' "$folder/cmdci.log" | sed 's/^/  /' || true
 fi
 exit "$status"
