@@ -106,5 +106,107 @@ TEST(ReproduceParts, TheFiguresSectionListsEachFigureWithItsScript) {
     EXPECT_EQ(f.json[0]["script"], "fig03_cost_smc.gp");
 }
 
+nlohmann::ordered_json metric_row(const char* controller, const char* label, const char* scenario,
+                                  double chattering, double settling, double rmse, double itae,
+                                  double sse, double paper_sse) {
+    return {{"controller", controller},
+            {"gains_label", label},
+            {"scenario", scenario},
+            {"metrics",
+             {{"chattering", chattering},
+              {"settling_time", settling},
+              {"rmse", rmse},
+              {"itae", itae},
+              {"steady_state_error_deg", sse}}},
+            {"paper", {{"steady_state_error_deg", paper_sse}}}};
+}
+
+const Finding& finding_about(const std::vector<Finding>& fs, const std::string& words) {
+    for (const auto& f : fs)
+        if (f.claim.find(words) != std::string::npos) return f;
+    ADD_FAILURE() << "no finding about " << words;
+    return fs.front();
+}
+
+// A hand-made run: each verdict follows from the numbers by the rules of reproduce_parts.hpp.
+FindingsInput hand_made_findings() {
+    FindingsInput in;
+    in.table4 = nlohmann::ordered_json::array(
+        {metric_row("stsmc", "paper's gains", "paper-nominal", 50, 0.9, 0.19, 0.09, 0, 0.1),
+         metric_row("stsmc", "found (pso:paper)", "paper-nominal", 4000, 0.3, 0.09, 0.0055, 0, 0.1),
+         metric_row("smc", "paper's gains", "paper-nominal", 1000, 0.5, 0.13, 0.04, 0, 0.13)});
+    in.table5 = nlohmann::ordered_json::array(
+        {metric_row("astsmc", "paper's gains", "paper-load", 3000, 0.3, 0.09, 0.0066, 0, 0.13),
+         metric_row("stsmc", "paper's gains", "paper-load", 15, 3.7, 0.25, 1.3, 0.0017, 29.76),
+         metric_row("smc", "paper's gains", "paper-load", 900, 0.5, 0.13, 0.033, 0, 0.18)});
+    in.w_comparison = nlohmann::ordered_json::array(
+        {{{"problem", "a"}, {"pso_paper_median", 2.0}, {"pso_clerc_median", 1.0}, {"p", 0.01}},
+         {{"problem", "b"}, {"pso_paper_median", 1.0}, {"pso_clerc_median", 0.9}, {"p", 0.2}}});
+    in.load_onset = 1.0;
+    in.phihat_paper = PhiHatSummary{0.0, -0.05, 0.1};   // 150 % off the load
+    in.phihat_found = PhiHatSummary{0.117, 0.11, 0.1};  // 10 % off
+    return in;
+}
+
+TEST(ReproduceParts, EachFindingsVerdictFollowsFromTheRunsNumbers) {
+    FindingsInput in = hand_made_findings();
+    auto fs = findings(in);
+    ASSERT_EQ(fs.size(), 7u);
+    EXPECT_EQ(finding_about(fs, "chatters").verdict, Verdict::holds);  // 1000 / 50 = 20×
+    EXPECT_EQ(finding_about(fs, "settles faster").verdict, Verdict::holds);
+    EXPECT_EQ(finding_about(fs, "loses the reference").verdict, Verdict::holds);
+    EXPECT_EQ(finding_about(fs, "steady-state error").verdict, Verdict::does_not_hold);
+    EXPECT_EQ(finding_about(fs, "estimates the disturbance").verdict, Verdict::depends);
+    EXPECT_NE(finding_about(fs, "estimates the disturbance").evidence.find("0.117 N·m before"),
+              std::string::npos);
+    EXPECT_EQ(finding_about(fs, "optimal gains").verdict, Verdict::does_not_hold);
+    EXPECT_EQ(finding_about(fs, "w = 1.4").verdict, Verdict::depends);  // 1 of 2 problems
+
+    // Flip each: 5× less chattering is a matter of degree; SMC slower but with lower RMSE;
+    // ASTSMC settling after the onset too; STSMC's error within 2× of the paper's; φ̂ within 20 %
+    // with the paper's n; no found run 1 % better; no problem where pso:clerc wins with p < 0.05.
+    in.table4[2]["metrics"]["chattering"] = 250.0;
+    in.table4[2]["metrics"]["settling_time"] = 1.0;
+    in.table5[0]["metrics"]["settling_time"] = 1.2;
+    in.table5[1]["metrics"]["steady_state_error_deg"] = 20.0;
+    in.phihat_paper = PhiHatSummary{0.0, 0.085, 0.1};
+    in.table4[1]["metrics"]["itae"] = 0.0895;
+    in.w_comparison[0]["p"] = 0.06;
+    fs = findings(in);
+    EXPECT_EQ(finding_about(fs, "chatters").verdict, Verdict::depends);
+    EXPECT_EQ(finding_about(fs, "settles faster").verdict, Verdict::depends);
+    EXPECT_EQ(finding_about(fs, "loses the reference").verdict, Verdict::depends);
+    EXPECT_EQ(finding_about(fs, "steady-state error").verdict, Verdict::holds);
+    EXPECT_EQ(finding_about(fs, "estimates the disturbance").verdict, Verdict::holds);
+    EXPECT_EQ(finding_about(fs, "optimal gains").verdict, Verdict::holds);
+    EXPECT_EQ(finding_about(fs, "w = 1.4").verdict, Verdict::holds);
+
+    // STSMC that never settles (null) has lost the reference; SMC chattering less than STSMC.
+    in.table5[1]["metrics"]["settling_time"] = nullptr;
+    in.table5[0]["metrics"]["settling_time"] = 0.4;
+    in.table4[2]["metrics"]["chattering"] = 10.0;
+    fs = findings(in);
+    EXPECT_EQ(finding_about(fs, "loses the reference").verdict, Verdict::holds);
+    EXPECT_EQ(finding_about(fs, "chatters").verdict, Verdict::does_not_hold);
+    const ReportSection md = findings_section(fs);
+    EXPECT_NE(md.markdown.find("| does not hold |\n"), std::string::npos) << md.markdown;
+    EXPECT_EQ(md.json[0]["verdict"], "does not hold");
+}
+
+TEST(ReproduceParts, ThePhiHatSummaryAveragesFromHalfASecondToTheLoadsOnset) {
+    std::vector<TrajectorySample> samples;
+    for (int k = 0; k <= 20; ++k) {
+        TrajectorySample p{};
+        p.t = 0.1 * k;
+        p.phi = p.t >= 1.0 - 1e-12 ? 0.1 : 0.0;
+        p.trace[2] = k;  // φ̂ = k: samples 5..9 (t = 0.5..0.9) average to 7
+        samples.push_back(p);
+    }
+    const PhiHatSummary s = summarise_phihat(samples, 2);
+    EXPECT_DOUBLE_EQ(s.before_load, 7.0);
+    EXPECT_EQ(s.end, 20.0);
+    EXPECT_EQ(s.phi_end, 0.1);
+}
+
 }  // namespace
 }  // namespace pendulum::app

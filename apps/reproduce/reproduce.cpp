@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "apps/common/app_common.hpp"
 #include "apps/plot/gnuplot.hpp"
@@ -67,81 +68,220 @@ std::string traj_name(const std::string& scenario, ControllerKind c, const char*
     return fmt::format("traj_{}_{}_{}", file_name_part(scenario), controller_name(c), which);
 }
 
+// The gnuplot lines that fit the y axis to a window of time: `stats` over each (file, column
+// expression) for t in [t0, t1] (t1 "*" for the end), then a yrange with 8 % of slack. So a panel
+// is scaled to the part of the run it is about, not to a transient drawn in another panel.
+std::string fit_y(const std::vector<std::pair<std::string, std::string>>& curves,
+                  const std::string& t0, const std::string& t1) {
+    std::string gp = "lo = 1e300; hi = -1e300\n";
+    for (const auto& [file, expr] : curves)
+        gp += fmt::format(
+            "stats [{}:{}][*:*] '{}' skip 1 using 1:({}) nooutput\n"
+            "lo = STATS_min_y < lo ? STATS_min_y : lo; hi = STATS_max_y > hi ? STATS_max_y : hi\n",
+            t0, t1, file, expr);
+    gp +=
+        "pad = 0.08 * (hi - lo) + 1e-9 * (abs(hi) + abs(lo)) + 1e-12\n"
+        "set yrange [lo - pad : hi + pad]\n";
+    return gp;
+}
+
+// The two gain sets of a figure, in one style everywhere: the paper's solid blue, the found
+// ones dashed red.
+struct GainsStyle {
+    const char* which;
+    const char* label;
+    const char* style;   // for smooth traces
+    const char* colour;  // for dense ones (1 kHz switching), drawn thin and solid
+};
+constexpr GainsStyle kGains[] = {
+    {"paper", "paper gains", "lw 2 lc rgb '#1f77b4' dt 1", "#1f77b4"},
+    {"found", "found gains", "lw 2 lc rgb '#d62728' dt (10,5)", "#d62728"},
+};
+
+// The multiplot head of a figure `height` pixels tall: the title, then room for a compact
+// one-line legend (top_key) across the top, outside the panels, then the panels.
+std::string multiplot_head(const std::string& caption, int rows, int cols, int height,
+                           bool with_key) {
+    const double top = 1.0 - (with_key ? 100.0 : 70.0) / height;
+    return fmt::format(
+        "set multiplot layout {},{} title {} noenhanced margins 0.09,0.98,{:.4f},{:.4f} spacing "
+        "0.08,{:.4f}\n",
+        rows, cols, gp_quote(caption), 50.0 / height, top, 95.0 / height);
+}
+// A one-line legend drawn at the top of the canvas as line samples and labels, for small
+// multiples whose panels are too narrow for a one-line key; unset_legend() after the first plot.
+std::string screen_legend(const std::vector<std::pair<std::string, std::string>>& entries,
+                          int height) {
+    const double y = 1.0 - 45.0 / height, slot = 0.2;
+    const double x0 = 0.5 - slot * static_cast<double>(entries.size()) / 2.0;
+    std::string gp;
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+        const double x = x0 + slot * static_cast<double>(i);
+        gp += fmt::format(
+            "set arrow {0} from screen {1:.4f},{2:.4f} to screen {3:.4f},{2:.4f} nohead {4}\n"
+            "set label {0} {5} at screen {6:.4f},{2:.4f} left noenhanced\n",
+            i + 1, x, y, x + 0.04, entries[i].first, gp_quote(entries[i].second), x + 0.05);
+    }
+    return gp;
+}
+constexpr const char* kUnsetLegend = "unset arrow\nunset label\n";
+
+std::string top_key(int height) {
+    return fmt::format(
+        "set key at screen 0.5,{:.4f} center top horizontal maxrows 1 width 2 noenhanced\n",
+        1.0 - 38.0 / height);
+}
+
 Figure response_figure(const std::string& out_dir, const std::string& file,
                        const std::string& scenario, const std::vector<ControllerKind>& cs,
                        const std::string& caption) {
-    std::string th = "plot ", om = "plot ";
-    const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
-    bool first = true;
-    for (std::size_t i = 0; i < cs.size(); ++i) {
-        const std::string c(controller_name(cs[i]));
-        for (const char* which : {"paper", "found"}) {
-            const std::string f = "data/" + traj_name(scenario, cs[i], which) + ".csv";
-            if (!fs::exists(out_dir + "/" + f)) continue;
-            const std::string style =
-                fmt::format("with lines lw 2 lc rgb '{}' dt {} title '{} ({} gains)'", colours[i],
-                            std::string(which) == "paper" ? 1 : 2, c, which);
-            th += fmt::format("{}'{}' skip 1 using 1:($2*180/pi) {}", first ? "" : ", \\\n     ", f,
-                              style);
-            om += fmt::format("{}'{}' skip 1 using 1:3 {}", first ? "" : ", \\\n     ", f, style);
-            first = false;
+    // Small multiples: one column per controller (paper and found gains in it), rows: θ over the
+    // run, θ over the first 0.6 s (the transient), the error e = θd − θ scaled to t ≥ 0.6 s (the
+    // paper's Fig 9c: what the load does), and ω.
+    const int rows = 4, cols = static_cast<int>(cs.size());
+    const int height = 1150;
+    std::string body = multiplot_head(caption, rows, cols, height, true);
+    struct Panel {
+        const char* ylabel;
+        const char* expr;
+        const char* xrange;
+        bool fit_after_transient;
+        const char* tag;
+    };
+    const Panel panels[] = {
+        {"θ (deg)", "$2*180/pi", "[*:*]", false, "θ, whole run"},
+        {"θ (deg)", "$2*180/pi", "[0:0.6]", false, "θ, first 0.6 s"},
+        {"e = θ_d − θ (deg)", "$5*180/pi", "[*:*]", true, "error, y scaled to t ≥ 0.6 s"},
+        {"ω (rad/s)", "$3", "[*:*]", false, "angular velocity"},
+    };
+    bool key_drawn = false;
+    body += "unset key\n" + screen_legend({{kGains[0].style, kGains[0].label},
+                                           {kGains[1].style, kGains[1].label},
+                                           {"lw 1 lc rgb 'black' dt 3", "reference θd"}},
+                                          height);
+    for (const auto& panel : panels)
+        for (ControllerKind c : cs) {
+            std::vector<std::pair<std::string, std::string>> curves;
+            for (const auto& g : kGains) {
+                const std::string f = "data/" + traj_name(scenario, c, g.which) + ".csv";
+                if (fs::exists(out_dir + "/" + f)) curves.emplace_back(f, panel.expr);
+            }
+            if (curves.empty()) continue;
+            body += fmt::format("set title '{} — {}' noenhanced\nset xrange {}\n",
+                                controller_name(c), panel.tag, panel.xrange);
+            body += panel.fit_after_transient ? fit_y(curves, "0.6", "*") : "set autoscale y\n";
+            body += fmt::format("set xlabel 'time (s)'\nset ylabel '{}'\n", panel.ylabel);
+
+            std::string plot = "plot ";
+            for (std::size_t i = 0; i < curves.size(); ++i) {
+                const bool paper = curves[i].first.find("_paper.csv") != std::string::npos;
+                const auto& g = kGains[paper ? 0 : 1];
+                plot += fmt::format("{}'{}' skip 1 using 1:({}) with lines {} title '{}'",
+                                    i ? ", \\\n     " : "", curves[i].first, panel.expr, g.style,
+                                    g.label);
+            }
+            if (std::string(panel.expr) == "$2*180/pi")
+                plot += fmt::format(
+                    ", \\\n     '{}' skip 1 using 1:($4*180/pi) with lines lw 1 lc rgb 'black' "
+                    "dt 3 title 'reference θ_d'",
+                    curves[0].first);
+            body += plot + "\n" + (key_drawn ? "" : kUnsetLegend);
+            key_drawn = true;
         }
-    }
-    th += fmt::format(
-        ", \\\n     'data/{}.csv' skip 1 using 1:($4*180/pi) with lines lw 1 lc rgb 'black' dt "
-        "3 title 'reference'",
-        traj_name(scenario, cs[0], "paper"));
-    const std::string body = fmt::format(
-        "set multiplot layout 2,1 title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel "
-        "'angle θ (deg)'\n{}\n"
-        "set ylabel 'angular velocity dθ/dt (rad/s)'\n{}\nunset multiplot",
-        caption, th, om);
-    render_plot(out_dir, file, body, 900, 800);
+    body += "unset multiplot";
+    render_plot(out_dir, file, body, 420 * cols + 60, height);
     return {file, caption};
 }
 
 Figure control_figure(const std::string& out_dir, const std::string& file,
                       const std::string& scenario, ControllerKind c, const std::string& caption) {
-    std::string body = fmt::format(
-        "set title '{}' noenhanced\nset xlabel 'time (s)'\nset ylabel 'control u (V)'\nplot ",
-        caption);
-    body += fmt::format(
-        "'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#1f77b4' title 'paper gains'",
-        traj_name(scenario, c, "paper"));
-    if (fs::exists(out_dir + "/data/" + traj_name(scenario, c, "found") + ".csv"))
+    // One row per gain set (never two traces of 1 kHz switching on one axis), three columns:
+    // the whole run scaled to t ≥ 0.5 s, the transient (first 0.5 s), and the last 20 ms drawn as
+    // the zero-order hold it is, a few switching periods.
+    std::vector<const GainsStyle*> gains;
+    for (const auto& g : kGains)
+        if (fs::exists(out_dir + "/data/" + traj_name(scenario, c, g.which) + ".csv"))
+            gains.push_back(&g);
+    const int height = 330 * static_cast<int>(gains.size()) + 110;
+    std::string body = multiplot_head(caption, static_cast<int>(gains.size()), 3, height, false);
+    body += "set xlabel 'time (s)'\nset ylabel 'u (V)'\nunset key\n";
+    for (const GainsStyle* g : gains) {
+        const std::string f = "data/" + traj_name(scenario, c, g->which) + ".csv";
+        body += fmt::format("set title '{}: whole run (y scaled to t ≥ 0.5 s)'\nset xrange [*:*]\n",
+                            g->label);
+        body += fit_y({{f, "$6"}}, "0.5", "*");
+        body +=
+            fmt::format("plot '{}' skip 1 using 1:6 with lines lw 1 lc rgb '{}'\n", f, g->colour);
         body += fmt::format(
-            ", \\\n     'data/{}.csv' skip 1 using 1:6 with lines lw 1 lc rgb '#d62728' title "
-            "'found gains'",
-            traj_name(scenario, c, "found"));
-    render_plot(out_dir, file, body);
+            "set title '{}: first 0.5 s'\nset xrange [0:0.5]\nset autoscale y\nplot '{}' skip 1 "
+            "using 1:6 with lines lw 1.5 lc rgb '{}'\n",
+            g->label, f, g->colour);
+        body += fmt::format(
+            "stats [*:*] '{0}' skip 1 using 1 nooutput\nt_end = STATS_max\n"
+            "set title '{1}: last 20 ms (zero-order hold)'\nset xrange [-20:0]\n"
+            "set xlabel 'time − t_{{end}} (ms)'\n",
+            f, g->label);
+        body += fit_y({{f, "$6"}}, "t_end-0.02", "t_end");
+        body += fmt::format(
+            "plot '{}' skip 1 using (($1-t_end)*1000):6 with steps lw 1.5 lc rgb '{}', '' skip 1 "
+            "using (($1-t_end)*1000):6 with points pt 7 ps 0.5 lc rgb 'black'\n"
+            "set xlabel 'time (s)'\n",
+            f, g->colour);
+    }
+    body += "unset multiplot";
+    render_plot(out_dir, file, body, 1260, height);
     return {file, caption};
 }
 
 Figure phihat_figure(const std::string& out_dir, const Suite& suite) {
-    std::string body =
-        "set title 'Fig 12: disturbance estimate of ASTSMC against the true load, Scenario II' "
-        "noenhanced\n"
-        "set xlabel 'time (s)'\nset ylabel 'torque (N m)'\nset key bottom right\nplot ";
     const ControllerKind astsmc = controller_kind("astsmc");
     const Scenario& load =
         suite.problems[paper_controllers().size() + paper_index(astsmc)].scenario;
     const std::size_t phi = trajectory_column(astsmc, load, "phi"),
                       phihat = trajectory_column(astsmc, load, "phihat");
-    body += fmt::format(
-        "'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb 'black' title 'true φ', \\\n",
-        traj_name("paper-load", astsmc, "paper"), phi);
-    body += fmt::format(
-        "     '' skip 1 using 1:{} with lines lw 2 lc rgb '#1f77b4' title 'estimate φ̂ (paper "
-        "gains)'",
-        phihat);
-    if (fs::exists(out_dir + "/data/" +
-                   traj_name("paper-load", controller_kind("astsmc"), "found") + ".csv"))
-        body += fmt::format(
-            ", \\\n     'data/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' title "
-            "'estimate φ̂ (found gains)'",
-            traj_name("paper-load", astsmc, "found"), phihat);
-    render_plot(out_dir, "fig12_phihat", body);
+    const std::string caption =
+        "Fig 12: disturbance estimate φ̂ of ASTSMC against the true load φ, Scenario II";
+    std::vector<std::pair<std::string, std::string>> curves;
+    std::vector<const GainsStyle*> gains;
+    for (const auto& g : kGains) {
+        const std::string f = "data/" + traj_name("paper-load", astsmc, g.which) + ".csv";
+        if (!fs::exists(out_dir + "/" + f)) continue;
+        curves.emplace_back(f, fmt::format("${}", phihat));
+        gains.push_back(&g);
+    }
+    curves.emplace_back(curves[0].first, fmt::format("${}", phi));
+    std::string plot =
+        fmt::format("plot '{}' skip 1 using 1:{} with lines lw 2 lc rgb 'black' title 'true φ'",
+                    curves[0].first, phi);
+    for (std::size_t i = 0; i < gains.size(); ++i)
+        plot += fmt::format(", \\\n     '{}' skip 1 using 1:{} with lines {} title 'φ̂, {}'",
+                            curves[i].first, phihat, gains[i]->style, gains[i]->label);
+    const int height = 820;
+    std::string body = multiplot_head(caption, 2, 1, height, true) + top_key(height) +
+                       "set xlabel 'time (s)'\nset ylabel 'torque (N·m)'\n"
+                       "set title 'whole run, y scaled to t ≥ 0.3 s'\nset xrange [*:*]\n" +
+                       fit_y(curves, "0.3", "*") + plot + "\nunset key\n" +
+                       "set title 'first 0.3 s (the start-up transient)'\nset xrange "
+                       "[0:0.3]\nset autoscale y\n" +
+                       plot + "\nunset multiplot";
+    render_plot(out_dir, "fig12_phihat", body, 900, height);
     return {"fig12_phihat", "Fig 12: φ̂ against φ (ASTSMC, Scenario II)"};
+}
+
+// Labels on a log y axis over [lo, hi]: 1, 2, 5 × 10^k, and every k × 10^k when the range is
+// within two decades, so a narrow range still has labelled ticks.
+std::string log_tick_labels() {
+    std::string all, few;
+    for (int e = -8; e <= 4; ++e)
+        for (int k = 1; k <= 9; ++k) {
+            const std::string t = fmt::format("{}{}e{}", all.empty() ? "" : ", ", k, e);
+            all += t;
+            if (k == 1 || k == 2 || k == 5)
+                few += fmt::format("{}{}e{}", few.empty() ? "" : ", ", k, e);
+        }
+    return fmt::format(
+        "if (hi / lo < 100) {{\n    set ytics ({})\n}} else {{\n    set ytics ({})\n}}\n", all,
+        few);
 }
 
 std::vector<Figure> cost_figures(const std::string& out_dir, std::size_t seeds) {
@@ -151,19 +291,35 @@ std::vector<Figure> cost_figures(const std::string& out_dir, std::size_t seeds) 
     for (std::size_t ci = 0; ci < nc; ++ci) {
         const std::string c(controller_name(kControllers[ci]));
         const std::string fig_file = fmt::format("fig{:02}_cost_{}", 3 + ci, c);
+        // The y axis spans the bands (min to max over seeds) with a little room, log with minor
+        // ticks at 2..9 of each decade and labels at 1, 2, 5: the curves fill the frame.
         const std::string body = fmt::format(
             "set title 'Cost (ITAE) against iteration, {0}: median of {1} seeds, band = min to "
             "max' noenhanced\n"
-            "set xlabel 'PSO iteration'\nset ylabel 'best ITAE so far (rad s^2)'\nset logscale y\n"
+            "set xlabel 'PSO iteration (log: the first iterations do the most)'\n"
+            "set ylabel 'best ITAE so far (rad·s²)'\nset logscale xy\nset mxtics 10\n"
+            "set mytics 10\nset grid ytics mytics xtics\nset format y '%g'\n"
+            "lo = 1e300; hi = -1e300\n"
+            "stats 'data/cost_paper-nominal_{0}.csv' skip 1 using 3 nooutput\n"
+            "lo = STATS_min < lo ? STATS_min : lo\n"
+            "stats 'data/cost_paper-load_{0}.csv' skip 1 using 3 nooutput\n"
+            "lo = STATS_min < lo ? STATS_min : lo\n"
+            "stats 'data/cost_paper-nominal_{0}.csv' skip 1 using 4 nooutput\n"
+            "hi = STATS_max > hi ? STATS_max : hi\n"
+            "stats 'data/cost_paper-load_{0}.csv' skip 1 using 4 nooutput\n"
+            "hi = STATS_max > hi ? STATS_max : hi\n"
+            "set yrange [lo / 1.08 : hi * 1.08]\n"
+            "{2}"
+            "set key inside top right\n"
             "plot 'data/cost_paper-nominal_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
             "'#1f77b4' fs transparent solid 0.2 notitle, \\\n"
             "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'paper-nominal "
             "(Scenario I)', \\\n"
             "     'data/cost_paper-load_{0}.csv' skip 1 using 1:3:4 with filledcurves fc rgb "
             "'#d62728' fs transparent solid 0.2 notitle, \\\n"
-            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'paper-load (Scenario "
-            "II)'",
-            c, seeds);
+            "     '' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' dt (10,5) title 'paper-load "
+            "(Scenario II)'",
+            c, seeds, log_tick_labels());
         render_plot(out_dir, fig_file, body);
         figures.push_back(
             {fig_file, fmt::format("Figs {}: cost against iteration for {}", 3 + ci, c)});
@@ -433,6 +589,202 @@ ReportSection figures_section(const std::vector<Figure>& figures) {
     return {md, figs};
 }
 
+// ---- findings -------------------------------------------------------------------------------
+
+const char* verdict_name(Verdict v) {
+    switch (v) {
+        case Verdict::holds:
+            return "holds";
+        case Verdict::does_not_hold:
+            return "does not hold";
+        case Verdict::depends:
+            return "depends";
+    }
+    return "";
+}
+
+PhiHatSummary summarise_phihat(const std::vector<TrajectorySample>& samples,
+                               std::size_t phihat_trace) {
+    PhiHatSummary s;
+    if (samples.empty()) return s;
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (const auto& p : samples) {
+        if (p.phi != 0.0) break;
+        if (p.t >= 0.5) {
+            sum += p.trace[phihat_trace];
+            ++n;
+        }
+    }
+    if (n > 0) s.before_load = sum / static_cast<double>(n);
+    s.end = samples.back().trace[phihat_trace];
+    s.phi_end = samples.back().phi;
+    return s;
+}
+
+namespace {
+
+// The row of a Table 4/5 section's JSON for a controller and gain set (nullptr when absent).
+const nlohmann::ordered_json* table_row(const nlohmann::ordered_json& rows, const char* controller,
+                                        const char* gains_label) {
+    for (const auto& r : rows)
+        if (r["controller"] == controller && r["gains_label"] == gains_label &&
+            r["metrics"].is_object())
+            return &r;
+    return nullptr;
+}
+double metric_of(const nlohmann::ordered_json& row, const char* m) {
+    const auto& v = row["metrics"][m];
+    return v.is_number() ? v.get<double>() : std::numeric_limits<double>::infinity();
+}
+// 4 significant digits, without an exponent for numbers a reader compares by size (128104).
+std::string plain(double x) {
+    return std::abs(x) >= 1e4 && std::abs(x) < 1e15 ? fmt::format("{:.0f}", x)
+                                                    : fmt::format("{:.4g}", x);
+}
+constexpr const char* kPaperGains = "paper's gains";
+constexpr const char* kFoundGains = "found (pso:paper)";
+
+}  // namespace
+
+std::vector<Finding> findings(const FindingsInput& in) {
+    std::vector<Finding> out;
+    const auto* smc_n = table_row(in.table4, "smc", kPaperGains);
+    const auto* stsmc_n = table_row(in.table4, "stsmc", kPaperGains);
+    const auto* smc_l = table_row(in.table5, "smc", kPaperGains);
+    const auto* stsmc_l = table_row(in.table5, "stsmc", kPaperGains);
+    const auto* astsmc_l = table_row(in.table5, "astsmc", kPaperGains);
+    if (smc_n && stsmc_n) {
+        const double a = metric_of(*smc_n, "chattering"), b = metric_of(*stsmc_n, "chattering");
+        std::string ev =
+            fmt::format("total variation of u on `paper-nominal`: SMC {} V, STSMC {} V ({}× less)",
+                        plain(a), plain(b), plain(a / b));
+        if (smc_l && stsmc_l)
+            ev += fmt::format("; under load {} V against {} V",
+                              plain(metric_of(*smc_l, "chattering")),
+                              plain(metric_of(*stsmc_l, "chattering")));
+        // "far less": an order of magnitude; less but not ten times less is a matter of degree.
+        out.push_back({"STSMC chatters far less than SMC (Figs 7-8)", ev,
+                       a >= 10.0 * b ? Verdict::holds
+                       : a > b       ? Verdict::depends
+                                     : Verdict::does_not_hold});
+        const double ts_a = metric_of(*smc_n, "settling_time"),
+                     ts_b = metric_of(*stsmc_n, "settling_time");
+        const double r_a = metric_of(*smc_n, "rmse"), r_b = metric_of(*stsmc_n, "rmse");
+        const int both = (ts_a < ts_b ? 1 : 0) + (r_a < r_b ? 1 : 0);
+        out.push_back(
+            {"SMC settles faster than STSMC, with lower RMSE (Table 4)",
+             fmt::format("settling {:.3g} s against {:.3g} s; RMSE {:.3g} against {:.3g} rad", ts_a,
+                         ts_b, r_a, r_b),
+             both == 2   ? Verdict::holds
+             : both == 1 ? Verdict::depends
+                         : Verdict::does_not_hold});
+    }
+    if (stsmc_l && astsmc_l) {
+        // STSMC "loses the reference" when it leaves the 2 % band after the load arrives (it
+        // settles only after the onset); ASTSMC keeps it when it settles before the onset.
+        const double ts_st = metric_of(*stsmc_l, "settling_time"),
+                     ts_ast = metric_of(*astsmc_l, "settling_time");
+        const bool st_lost = ts_st > in.load_onset, ast_kept = ts_ast <= in.load_onset;
+        out.push_back(
+            {"Under load STSMC loses the reference, ASTSMC keeps it (Fig 9, Table 5)",
+             fmt::format("`paper-load` (load from {:.3g} s): STSMC settles at {:.3g} s, ITAE "
+                         "{:.3g}; ASTSMC settles at {:.3g} s, ITAE {:.3g}",
+                         in.load_onset, ts_st, metric_of(*stsmc_l, "itae"), ts_ast,
+                         metric_of(*astsmc_l, "itae")),
+             st_lost && ast_kept   ? Verdict::holds
+             : st_lost || ast_kept ? Verdict::depends
+                                   : Verdict::does_not_hold});
+        const auto& paper_sse = (*stsmc_l)["paper"]["steady_state_error_deg"];
+        if (paper_sse.is_number()) {
+            const double p = paper_sse.get<double>(),
+                         ours = metric_of(*stsmc_l, "steady_state_error_deg");
+            // Within a factor of two of the paper's value counts as reproduced.
+            out.push_back(
+                {fmt::format("STSMC's steady-state error under load is {:.4g}° "
+                             "(Table 5)",
+                             p),
+                 fmt::format("{:.3g}° (the mean absolute error over the last 0.5 s)", ours),
+                 ours >= 0.5 * p && ours <= 2.0 * p ? Verdict::holds : Verdict::does_not_hold});
+        }
+    }
+    if (in.phihat_paper) {
+        // φ̂ estimates φ when it ends within 20 % of the true load.
+        const auto close = [](const PhiHatSummary& s) {
+            return std::abs(s.end - s.phi_end) <= 0.2 * std::abs(s.phi_end);
+        };
+        std::string ev = fmt::format("paper's n: φ̂ ends at {:.3g} N·m against the true {:.3g} N·m",
+                                     in.phihat_paper->end, in.phihat_paper->phi_end);
+        if (in.phihat_found)
+            ev += fmt::format(
+                "; found gains: φ̂ is {:.3g} N·m before the load arrives (t = 0.5 s to the onset, "
+                "true φ = 0) and ends at {:.3g} N·m",
+                in.phihat_found->before_load, in.phihat_found->end);
+        const bool paper_ok = close(*in.phihat_paper),
+                   found_ok = in.phihat_found && close(*in.phihat_found);
+        out.push_back({"ASTSMC's φ̂ estimates the disturbance (Fig 12)", ev,
+                       paper_ok   ? Verdict::holds
+                       : found_ok ? Verdict::depends
+                                  : Verdict::does_not_hold});
+    }
+    {
+        // The paper's gains are ITAE-optimal unless a median run found 1 % lower ITAE.
+        std::vector<std::string> better;
+        for (const auto* table : {&in.table4, &in.table5})
+            for (const auto& r : *table) {
+                if (r["gains_label"] != kPaperGains) continue;
+                const auto* f =
+                    table_row(*table, r["controller"].get<std::string>().c_str(), kFoundGains);
+                if (!f || !r["metrics"].is_object()) continue;
+                const double p = metric_of(r, "itae"), q = metric_of(*f, "itae");
+                if (q < 0.99 * p)
+                    better.push_back(fmt::format("{} on `{}` {:.3g} against {:.3g}",
+                                                 r["controller"].get<std::string>(),
+                                                 r["scenario"].get<std::string>(), q, p));
+            }
+        if (!in.table4.empty() || !in.table5.empty())
+            out.push_back({"PSO finds the optimal gains (Table 3)",
+                           better.empty()
+                               ? std::string("no median run beats the paper's gains' ITAE by 1 %")
+                               : fmt::format("median runs' ITAE below the paper's gains': {}",
+                                             fmt::join(better, "; ")),
+                           better.empty() ? Verdict::holds : Verdict::does_not_hold});
+    }
+    if (!in.w_comparison.empty()) {
+        // w = 1.4 serves PSO unless pso:clerc is better with p < 0.05 somewhere.
+        std::size_t worse = 0, n = 0;
+        for (const auto& r : in.w_comparison) {
+            ++n;
+            if (r["pso_clerc_median"].get<double>() < r["pso_paper_median"].get<double>() &&
+                r["p"].get<double>() < 0.05)
+                ++worse;
+        }
+        out.push_back({"w = 1.4 serves PSO (Table 1)",
+                       fmt::format("`pso:clerc` has a lower median with Mann–Whitney p < 0.05 on "
+                                   "{} of {} problems",
+                                   worse, n),
+                       worse == 0   ? Verdict::holds
+                       : worse == n ? Verdict::does_not_hold
+                                    : Verdict::depends});
+    }
+    return out;
+}
+
+ReportSection findings_section(const std::vector<Finding>& fs_) {
+    std::string md =
+        "\n## The paper's findings: verdicts from this run's numbers\n\n"
+        "Each verdict is computed from the tables above (the paper's own gains unless said "
+        "otherwise): *holds*, *does not hold*, or *depends* (on the gains or on degree).\n\n"
+        "| finding of the paper | this run | verdict |\n|---|---|---|\n";
+    auto j = nlohmann::ordered_json::array();
+    for (const auto& f : fs_) {
+        md += fmt::format("| {} | {} | {} |\n", f.claim, f.evidence, verdict_name(f.verdict));
+        j.push_back(
+            {{"finding", f.claim}, {"evidence", f.evidence}, {"verdict", verdict_name(f.verdict)}});
+    }
+    return {md, j};
+}
+
 int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
     const PaperTables paper = load_paper_tables();
     std::error_code ec;
@@ -467,6 +819,24 @@ int run_reproduce(const ReproduceOptions& o, const std::atomic<bool>* cancel) {
         "a target.\n";
 
     add("w_comparison", w_comparison(run));
+    FindingsInput fin{report["table4"], report["table5"], report["w_comparison"], 1.0, {}, {}};
+    {
+        const ControllerKind astsmc = controller_kind("astsmc");
+        const std::size_t p = paper_controllers().size() + paper_index(astsmc);
+        const Scenario& load = suite.problems[p].scenario;
+        if (!load.disturbances.empty()) fin.load_onset = load.disturbances.front().start;
+        const auto& traces = controller_info(astsmc).trace_names;
+        const auto phihat = static_cast<std::size_t>(
+            std::find(traces.begin(), traces.end(), "phihat") - traces.begin());
+        const auto summary = [&](const std::vector<double>& gains) {
+            std::vector<TrajectorySample> samples;
+            rollout(load, astsmc, gains, load.plant, &samples);
+            return summarise_phihat(samples, phihat);
+        };
+        fin.phihat_paper = summary(paper.gains(astsmc));
+        if (!found[p].empty()) fin.phihat_found = summary(found[p]);
+    }
+    add("findings", findings_section(findings(fin)));
     write_figure_data(run, paper, found, o.out_dir);
     add("figures", figures_section(render_figures(o.out_dir, suite, o.seeds)));
     write_file_atomically(o.out_dir + "/report.md", md);

@@ -3,6 +3,7 @@
 // (tests/test_reproduce_parts.cpp): the suite it runs, the median runs' gains, the report's
 // sections (Table 3's gains, Tables 4-5's metrics, the w = 1.4 comparison, the figures' list),
 // the figures' data files and gnuplot figures. run_reproduce strings them together.
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -62,6 +63,34 @@ ReportSection metric_table(const PaperTables& paper, const Suite& suite,
                            const std::vector<ControllerKind>& controllers);
 // pso:paper against pso:clerc per problem: medians and the two-sided Mann–Whitney p.
 ReportSection w_comparison(const SuiteRun& run);
+
+// The paper's findings, each with a verdict computed from the run's own numbers.
+enum class Verdict { holds, does_not_hold, depends };
+const char* verdict_name(Verdict v);
+struct Finding {
+    std::string claim, evidence;
+    Verdict verdict;
+};
+// ASTSMC's estimate φ̂ along a trajectory: its mean from t = 0.5 s until the load arrives (the
+// first sample with φ ≠ 0; NaN when the window is empty), and its last value with the true φ's.
+struct PhiHatSummary {
+    double before_load = std::numeric_limits<double>::quiet_NaN();
+    double end = 0.0, phi_end = 0.0;
+};
+PhiHatSummary summarise_phihat(const std::vector<TrajectorySample>& samples,
+                               std::size_t phihat_trace);
+struct FindingsInput {
+    nlohmann::ordered_json table4, table5, w_comparison;  // the sections' report.json values
+    double load_onset = 1.0;                              // paper-load's step, s
+    std::optional<PhiHatSummary> phihat_paper, phihat_found;
+};
+// Rules (written down in README "What holds and what does not"): far less chattering = 10×;
+// settling and RMSE both lower = holds, one = depends; STSMC loses the reference when it settles
+// after the load's onset, ASTSMC keeps it when it settles before; a steady-state error within a
+// factor of two of the paper's; φ̂ within 20 % of φ at the end; the paper's gains optimal unless
+// a median run has 1 % lower ITAE; w = 1.4 serves unless pso:clerc is better with p < 0.05.
+std::vector<Finding> findings(const FindingsInput& in);
+ReportSection findings_section(const std::vector<Finding>& findings);
 
 // data/: every run's history, the cost-against-iteration bands, the trajectories (CSV and JSON).
 void write_figure_data(const SuiteRun& run, const PaperTables& paper,
