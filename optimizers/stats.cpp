@@ -23,11 +23,19 @@ void require_no_nan(const std::vector<double>& values, const char* what) {
 
 struct Ranking {
     std::vector<double> ranks;
+    std::vector<std::int64_t> doubled;  // 2 × each rank: integers, for the exact distribution
     double tie_sum = 0.0;  // Σ (t³ − t) over tie groups, for the variance correction
     bool has_ties = false;
 };
 
-Ranking rank_with_ties(const std::vector<double>& values) {
+// v >= v0 (sorted order); infinite values tie only with themselves.
+bool tied(double v0, double v, double rel_tol) {
+    if (v == v0) return true;
+    if (!std::isfinite(v0) || !std::isfinite(v)) return false;
+    return v - v0 <= rel_tol * std::max(std::abs(v0), std::abs(v));
+}
+
+Ranking rank_with_ties(const std::vector<double>& values, double rel_tol) {
     const std::size_t n = values.size();
     std::vector<std::size_t> order(n);
     std::iota(order.begin(), order.end(), std::size_t{0});
@@ -35,12 +43,16 @@ Ranking rank_with_ties(const std::vector<double>& values) {
                      [&](std::size_t i, std::size_t j) { return values[i] < values[j]; });
     Ranking r;
     r.ranks.resize(n);
+    r.doubled.resize(n);
     for (std::size_t start = 0; start < n;) {
         std::size_t end = start + 1;
-        while (end < n && values[order[end]] == values[order[start]]) ++end;
+        while (end < n && tied(values[order[start]], values[order[end]], rel_tol)) ++end;
         // Positions start..end-1 hold ranks start+1..end; their mean is (start+1+end)/2.
         const double mean_rank = 0.5 * static_cast<double>(start + 1 + end);
-        for (std::size_t k = start; k < end; ++k) r.ranks[order[k]] = mean_rank;
+        for (std::size_t k = start; k < end; ++k) {
+            r.ranks[order[k]] = mean_rank;
+            r.doubled[order[k]] = static_cast<std::int64_t>(start + 1 + end);
+        }
         const double t = static_cast<double>(end - start);
         if (end - start > 1) {
             r.has_ties = true;
@@ -51,32 +63,34 @@ Ranking rank_with_ties(const std::vector<double>& values) {
     return r;
 }
 
-// Number of orderings of n_a a's and n_b b's for each value of U = Σ over a's of the b's before
-// it, i.e. the coefficients of the Gaussian binomial [n_a+n_b choose n_a]_q. Counts stay below
-// C(50, 25) ≈ 1.3e14 for the sizes we use it on, so uint64 keeps them exact.
-std::vector<std::uint64_t> exact_u_counts(std::size_t n_a, std::size_t n_b) {
-    const std::size_t max_u = n_a * n_b;
-    // row[j] = counts for (i a's, j b's); i grows row by row.
-    std::vector<std::vector<std::uint64_t>> prev(n_b + 1), cur(n_b + 1);
-    for (std::size_t j = 0; j <= n_b; ++j) prev[j] = {1};  // i = 0: only b's, U = 0
-    for (std::size_t i = 1; i <= n_a; ++i) {
-        cur[0] = {1};  // only a's, U = 0
-        for (std::size_t j = 1; j <= n_b; ++j) {
-            // The last element is either an a (it has all j b's before it: U shifts by j) or a b
-            // (it adds nothing to U).
-            std::vector<std::uint64_t> c(i * j + 1, 0);
-            for (std::size_t k = 0; k < prev[j].size(); ++k) c[k + j] += prev[j][k];
-            for (std::size_t k = 0; k < cur[j - 1].size(); ++k) c[k] += cur[j - 1][k];
-            cur[j] = std::move(c);
-        }
-        std::swap(prev, cur);
+// The exact two-sided p of a rank-sum: the fraction of the C(N, m) subsets of m of the pooled
+// doubled ranks whose sum lies at least as far from its mean m·(N + 1) as `observed` does.
+// ways[k][s] counts the k-subsets of the ranks seen so far with doubled sum s (exact in uint64:
+// C(N, m) <= C(40, 20) ≈ 1.4e11 within kExactMaxProduct).
+double exact_rank_sum_p(const std::vector<std::int64_t>& doubled, std::size_t m,
+                        std::int64_t observed) {
+    const auto total_sum =
+        static_cast<std::size_t>(std::accumulate(doubled.begin(), doubled.end(), std::int64_t{0}));
+    std::vector<std::vector<std::uint64_t>> ways(m + 1,
+                                                 std::vector<std::uint64_t>(total_sum + 1, 0));
+    ways[0][0] = 1;
+    std::size_t seen = 0;
+    for (const std::int64_t d : doubled) {
+        seen += static_cast<std::size_t>(d);
+        for (std::size_t k = m; k >= 1; --k)
+            for (std::size_t s = seen; s >= static_cast<std::size_t>(d); --s)
+                ways[k][s] += ways[k - 1][s - static_cast<std::size_t>(d)];
     }
-    std::vector<std::uint64_t> counts = prev[n_b];
-    counts.resize(max_u + 1, 0);
-    return counts;
+    const auto n = static_cast<std::int64_t>(doubled.size());
+    const std::int64_t mean = static_cast<std::int64_t>(m) * (n + 1);
+    const std::int64_t distance = std::abs(observed - mean);
+    std::uint64_t total = 0, extreme = 0;
+    for (std::size_t s = 0; s <= total_sum; ++s) {
+        total += ways[m][s];
+        if (std::abs(static_cast<std::int64_t>(s) - mean) >= distance) extreme += ways[m][s];
+    }
+    return std::min(1.0, static_cast<double>(extreme) / static_cast<double>(total));
 }
-
-constexpr std::size_t kExactMaxSize = 25;
 
 }  // namespace
 
@@ -97,40 +111,35 @@ double quantile(std::vector<double> values, double q) {
 
 double median(std::vector<double> values) { return quantile(std::move(values), 0.5); }
 
-std::vector<double> average_ranks(const std::vector<double>& values) {
+std::vector<double> average_ranks(const std::vector<double>& values, double rel_tol) {
     if (values.empty()) throw std::invalid_argument("average_ranks: empty sample");
     require_no_nan(values, "average_ranks");
-    return rank_with_ties(values).ranks;
+    return rank_with_ties(values, rel_tol).ranks;
 }
 
-MannWhitneyResult mann_whitney_u(const std::vector<double>& a, const std::vector<double>& b) {
+MannWhitneyResult mann_whitney_u(const std::vector<double>& a, const std::vector<double>& b,
+                                 double rel_tol) {
     if (a.empty() || b.empty()) throw std::invalid_argument("mann_whitney_u: empty sample");
     require_no_nan(a, "mann_whitney_u");
     require_no_nan(b, "mann_whitney_u");
     const std::size_t n_a = a.size(), n_b = b.size();
     std::vector<double> pooled(a);
     pooled.insert(pooled.end(), b.begin(), b.end());
-    const Ranking ranking = rank_with_ties(pooled);
+    const Ranking ranking = rank_with_ties(pooled, rel_tol);
     double r_a = 0.0;
     for (std::size_t i = 0; i < n_a; ++i) r_a += ranking.ranks[i];
     const double na = static_cast<double>(n_a), nb = static_cast<double>(n_b);
     const double u = r_a - na * (na + 1.0) / 2.0;
 
     MannWhitneyResult result{u, 0.0, 1.0, false};
-    if (!ranking.has_ties && n_a <= kExactMaxSize && n_b <= kExactMaxSize) {
-        // Without ties every ordering of the pooled sample is equally likely under H0, so U's
-        // distribution is exactly the arrangement counts; U is an integer here.
-        const std::vector<std::uint64_t> counts = exact_u_counts(n_a, n_b);
-        const auto k = static_cast<std::size_t>(std::llround(u));
-        std::uint64_t total = 0, below = 0, above = 0;
-        for (std::size_t i = 0; i < counts.size(); ++i) {
-            total += counts[i];
-            if (i <= k) below += counts[i];
-            if (i >= k) above += counts[i];
-        }
-        const double tail =
-            static_cast<double>(std::min(below, above)) / static_cast<double>(total);
-        result.p_two_sided = std::min(1.0, 2.0 * tail);
+    if (n_a * n_b <= kExactMaxProduct) {
+        // Under H0 every split of the pooled values (with their mid-ranks) into n_a and n_b is
+        // equally likely; the smaller sample's rank sum is enumerated.
+        const bool a_small = n_a <= n_b;
+        std::int64_t observed = 0;
+        for (std::size_t i = 0; i < pooled.size(); ++i)
+            if ((i < n_a) == a_small) observed += ranking.doubled[i];
+        result.p_two_sided = exact_rank_sum_p(ranking.doubled, a_small ? n_a : n_b, observed);
         result.exact = true;
         return result;
     }

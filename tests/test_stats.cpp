@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "optimizers/stats.hpp"
@@ -182,21 +183,124 @@ TEST(StatsMannWhitney, USymmetry) {
     EXPECT_NEAR(ab.u, 0.0 + 1.5 + 1.5 + 2.0 + 0.0, 1e-12);
 }
 
-TEST(StatsMannWhitney, TiesUseTheNormalApproximationByHand) {
-    // Pooled sorted: 1a | 2a 2a 2b | 3a 3b | 4b | 5b. Ranks 1 | 3 3 3 | 5.5 5.5 | 7 | 8.
-    // R_a = 1 + 3 + 3 + 5.5 = 12.5, U = 12.5 − 4·5/2 = 2.5 (pairs: 0 + 0.5 + 0.5 + 1.5).
-    // Tie groups t = 3 and t = 2: Σ(t³ − t) = 24 + 6 = 30, n = 8, n(n−1) = 56.
-    // mean = 16/2 = 8, var = 16/12 · (9 − 30/56), U − mean = −5.5 → z = (−5.5 + 0.5)/sd.
-    const MannWhitneyResult r = mann_whitney_u({1, 2, 2, 3}, {2, 3, 4, 5});
+// The exact two-sided p of a tied (or untied) pair of samples, by brute force written apart
+// from the library: every way to pick which n_a of the pooled values are "a", U by pair counting
+// (#{x > y} + #{x == y}/2, no ranks), p = the share of splits with |U − n_a·n_b/2| at least the
+// observed one.
+double brute_force_p(const std::vector<double>& a, const std::vector<double>& b) {
+    std::vector<double> pooled(a);
+    pooled.insert(pooled.end(), b.begin(), b.end());
+    const int n = static_cast<int>(pooled.size()), n_a = static_cast<int>(a.size());
+    const auto pair_u = [](const std::vector<double>& x, const std::vector<double>& y) {
+        double u = 0;
+        for (double xi : x)
+            for (double yj : y) u += xi > yj ? 1.0 : xi == yj ? 0.5 : 0.0;
+        return u;
+    };
+    const double centre = 0.5 * static_cast<double>(a.size() * b.size());
+    const double observed = std::abs(pair_u(a, b) - centre);
+    std::uint64_t total = 0, extreme = 0;
+    for (unsigned mask = 0; mask < (1u << n); ++mask) {
+        if (__builtin_popcount(mask) != n_a) continue;
+        std::vector<double> x, y;
+        for (int i = 0; i < n; ++i) (mask & (1u << i) ? x : y).push_back(pooled[i]);
+        ++total;
+        if (std::abs(pair_u(x, y) - centre) >= observed - 1e-9) ++extreme;
+    }
+    return static_cast<double>(extreme) / static_cast<double>(total);
+}
+
+TEST(StatsMannWhitney, TiesAreExactAgainstABruteForceEnumeration) {
+    // 3 against 3, every a below every b, ties inside a: only the split {1, 1, 2} | {3, 4, 5}
+    // and its mirror are as extreme, 2 of C(6, 3) = 20 (the normal approximation said 0.0593).
+    const MannWhitneyResult r = mann_whitney_u({1, 1, 2}, {3, 4, 5});
+    EXPECT_TRUE(r.exact);
+    EXPECT_EQ(r.u, 0.0);
+    EXPECT_NEAR(r.p_two_sided, 0.1, 1e-15);
+    EXPECT_NEAR(brute_force_p({1, 1, 2}, {3, 4, 5}), 0.1, 1e-15);
+    // Ties across the samples, at a floor, everything tied but one: against the enumeration.
+    const std::vector<std::pair<std::vector<double>, std::vector<double>>> cases = {
+        {{1, 2, 2, 3}, {2, 3, 4, 5}},
+        {{5, 5, 5, 1}, {5, 5, 2, 9, 9}},
+        {{0, 0, 0}, {0, 0, 1}},
+        {{1, 1, 1, 1, 2, 2}, {1, 2, 2, 3, 3, 3, 3}},
+        {{0.5, 0.5, 0.7}, {0.5, 0.9, 0.9, 0.9, 1.2, 0.5}},
+    };
+    for (const auto& [a, b] : cases) {
+        const MannWhitneyResult m = mann_whitney_u(a, b);
+        ASSERT_TRUE(m.exact);
+        EXPECT_NEAR(m.p_two_sided, brute_force_p(a, b), 1e-12) << a.size() << " vs " << b.size();
+    }
+    // A fixed pseudo-random family of tied samples from {0, 1, 2, 3} (a linear congruential
+    // sequence, so the cases never change), sizes 3..8 against 3..8.
+    std::uint32_t state = 12345;
+    const auto next = [&] {
+        state = state * 1664525u + 1013904223u;
+        return static_cast<double>((state >> 16) % 4);
+    };
+    for (int n_a = 3; n_a <= 8; n_a += 1)
+        for (int n_b = 3; n_b + n_a <= 15; n_b += 2) {
+            std::vector<double> a(n_a), b(n_b);
+            for (auto& x : a) x = next();
+            for (auto& x : b) x = next() + 0.5 * (n_b % 3 == 0);
+            EXPECT_NEAR(mann_whitney_u(a, b).p_two_sided, brute_force_p(a, b), 1e-12)
+                << n_a << " vs " << n_b;
+        }
+}
+
+TEST(StatsMannWhitney, PublishedCriticalValuesOfU) {
+    // Tables of the Mann–Whitney U (e.g. Siegel & Castellan, Table J): two-sided α = 0.05,
+    // the critical U is 2 for 5 against 5 and 23 for 10 against 10 (U <= critical: reject).
+    const auto p_of_u_5 = [](int u) {  // a's k-th value above u_k of b = {1..5}: Σ u_k = u
+        std::vector<double> a = {0.5, 0.5, 0.5, 0.5, 0.5};
+        for (int k = 0; k < u; ++k) a[4 - k % 5] += 1.0;
+        for (double& x : a) x += 0.01 * (&x - &a[0]);  // no ties: distinct values
+        return mann_whitney_u(a, {1, 2, 3, 4, 5});
+    };
+    EXPECT_EQ(p_of_u_5(2).u, 2.0);
+    EXPECT_LE(p_of_u_5(2).p_two_sided, 0.05);
+    EXPECT_EQ(p_of_u_5(3).u, 3.0);
+    EXPECT_GT(p_of_u_5(3).p_two_sided, 0.05);
+    const std::vector<double> b = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+    // Seven a's below every b, one above 3 b's, two above all 10: U = 23; one more: 24.
+    const std::vector<double> a23 = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 3.5, 10.5, 10.6};
+    const std::vector<double> a24 = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 4.5, 10.5, 10.6};
+    const MannWhitneyResult r23 = mann_whitney_u(a23, b), r24 = mann_whitney_u(a24, b);
+    EXPECT_EQ(r23.u, 23.0);
+    EXPECT_EQ(r24.u, 24.0);
+    EXPECT_LE(r23.p_two_sided, 0.05);
+    EXPECT_GT(r24.p_two_sided, 0.05);
+}
+
+TEST(StatsMannWhitney, TiesAboveTheExactLimitUseTheNormalApproximationByHand) {
+    // 21 against 21 (n_a·n_b = 441 > 400): a = 0 ×11, 1 ×10; b = 1 ×10, 2 ×11. Pooled ranks:
+    // the 0s 1..11 (mean 6), the 1s 12..31 (mean 21.5), the 2s 32..42 (mean 37).
+    // R_a = 11·6 + 10·21.5 = 281, U = 281 − 231 = 50 (pairs: ten 1s tie ten b's, 0.5 each).
+    // Ties: Σ(t³ − t) = 2·(1331 − 11) + (8000 − 20) = 10620; N = 42.
+    std::vector<double> a(11, 0.0), b(10, 1.0);
+    a.insert(a.end(), 10, 1.0);
+    b.insert(b.end(), 11, 2.0);
+    const MannWhitneyResult r = mann_whitney_u(a, b);
     EXPECT_FALSE(r.exact);
-    EXPECT_NEAR(r.u, 2.5, 1e-12);
-    const double var = 16.0 / 12.0 * (9.0 - 30.0 / 56.0);
-    const double z = -5.0 / std::sqrt(var);
-    EXPECT_NEAR(var, 11.285714285714286, 1e-12);
+    EXPECT_NEAR(r.u, 50.0, 1e-12);
+    const double var = 441.0 / 12.0 * (43.0 - 10620.0 / (42.0 * 41.0));
+    const double z = (50.0 - 220.5 + 0.5) / std::sqrt(var);
     EXPECT_NEAR(r.z, z, 1e-12);
-    EXPECT_NEAR(r.z, -1.488351, 1e-6);
-    EXPECT_NEAR(r.p_two_sided, normal_two_sided(z), 1e-12);
-    EXPECT_NEAR(r.p_two_sided, 0.13666, 1e-4);  // 2·(1 − Φ(1.48835)) from normal tables
+    EXPECT_NEAR(r.p_two_sided, normal_two_sided(z), 1e-15);
+}
+
+TEST(StatsRanks, CostsWithinARelativeToleranceAreTied) {
+    // The pair: equal to 11 digits, apart in the 12th.
+    const std::vector<double> v = {0.0055315800271, 0.0055315800270, 0.006};
+    EXPECT_EQ(average_ranks(v), (std::vector<double>{2, 1, 3}));
+    EXPECT_EQ(average_ranks(v, 1e-9), (std::vector<double>{1.5, 1.5, 3}));
+    // Measured from the group's smallest value: 1, 1 + 0.6e-9, 1 + 1.2e-9 do not chain.
+    EXPECT_EQ(average_ranks({1.0 + 1.2e-9, 1.0, 1.0 + 0.6e-9}, 1e-9),
+              (std::vector<double>{3, 1.5, 1.5}));
+    // Infinite values tie with each other (a failed algorithm's median), not with the finite.
+    EXPECT_EQ(average_ranks({kInf, 1.0, kInf}, 1e-9), (std::vector<double>{2.5, 1, 2.5}));
+    // The test sees the same ties: {1, 1 + 1e-12} against {1 + 2e-12, 1}: all tied, p = 1.
+    EXPECT_EQ(mann_whitney_u({1.0, 1.0 + 1e-12}, {1.0 + 2e-12, 1.0}, 1e-9).p_two_sided, 1.0);
 }
 
 TEST(StatsMannWhitney, LargeSamplesUseTheNormalApproximation) {

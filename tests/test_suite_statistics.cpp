@@ -132,6 +132,29 @@ TEST(SuiteStatistics, RankingIsTheMeanRankOverProblemsTiesInSuiteOrder) {
     EXPECT_DOUBLE_EQ(st.ranking[2].mean_rank, 3.0);
 }
 
+TEST(SuiteStatistics, RanksAreSignificanceGroupsWithTiesWithinTheTolerance) {
+    // 3 seeds against 3: the smallest exact two-sided p is 2/20 = 0.1, so nothing separates.
+    EXPECT_EQ(significance_ranks({{4, 5, 6}, {1, 2, 3}, {1.5, 2.5, 3.5}}, 1e-9),
+              (std::vector<double>{2, 2, 2}));
+    // 5 seeds: B equals A but for the 13th digit (tied, p = 1), C is above both (p = 2/252);
+    // D has no run: last, alone.
+    const std::vector<double> a = {1, 2, 3, 4, 5};
+    std::vector<double> b;
+    for (double x : a) b.push_back(x * (1 + 1e-13));
+    EXPECT_EQ(significance_ranks({{6, 7, 8, 9, 10}, b, {}, a}, 1e-9),
+              (std::vector<double>{3, 1.5, 4, 1.5}));
+    // Medians apart in the 12th digit share a place; with no tolerance they are a test apart
+    // (5 against 5 all tied within each sample: p = 2/252, separate places).
+    const std::vector<double> low(5, 0.0055315800270), high(5, 0.0055315800271);
+    EXPECT_EQ(significance_ranks({high, low}, 1e-9), (std::vector<double>{1.5, 1.5}));
+    EXPECT_EQ(significance_ranks({high, low}, 0.0), (std::vector<double>{2, 1}));
+    // A group is led by its best: B joins A (p > 0.05), C is apart from A (leader) and leads
+    // its own group, though it overlaps B.
+    EXPECT_EQ(
+        significance_ranks({{1, 2, 3, 4, 5}, {2.5, 3.5, 4.5, 5.5, 6.5}, {5.1, 6, 7, 8, 9}}, 1e-9),
+        (std::vector<double>{1.5, 1.5, 3}));
+}
+
 SuiteStats hand_made_stats() {
     SuiteStats s;
     s.suite = "hand";

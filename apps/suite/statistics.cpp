@@ -28,6 +28,45 @@ std::vector<double> holm_of_tested(const std::vector<AlgorithmStats>& algos) {
     return holm;
 }
 
+}  // namespace
+
+// Algorithms in order of median final cost (medians within the tolerance tied); each group is
+// led by the first algorithm not yet placed, and the following ones join it while their final
+// costs do not differ from the leader's (two-sided Mann–Whitney p >= 0.05, ties within the
+// tolerance); a group shares the mean of the places it spans. An algorithm without runs is last.
+std::vector<double> significance_ranks(const std::vector<std::vector<double>>& costs,
+                                       double rel_tol) {
+    const std::size_t n = costs.size();
+    std::vector<double> medians(n);
+    for (std::size_t a = 0; a < n; ++a)
+        medians[a] = costs[a].empty() ? HUGE_VAL : opt::stats::median(costs[a]);
+    if (n == 0) return {};
+    const auto by_median = opt::stats::average_ranks(medians, rel_tol);
+    std::vector<std::size_t> order(n);
+    for (std::size_t a = 0; a < n; ++a) order[a] = a;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t i, std::size_t j) { return by_median[i] < by_median[j]; });
+    std::vector<double> ranks(n);
+    for (std::size_t start = 0; start < n;) {
+        const std::size_t leader = order[start];
+        std::size_t end = start + 1;
+        const auto same = [&](std::size_t other) {
+            if (costs[leader].empty() || costs[other].empty())
+                return costs[leader].empty() && costs[other].empty();
+            if (by_median[other] == by_median[leader]) return true;
+            return opt::stats::mann_whitney_u(costs[other], costs[leader], rel_tol).p_two_sided >=
+                   0.05;
+        };
+        while (end < n && same(order[end])) ++end;
+        const double place = 0.5 * static_cast<double>(start + 1 + end);
+        for (std::size_t k = start; k < end; ++k) ranks[order[k]] = place;
+        start = end;
+    }
+    return ranks;
+}
+
+namespace {
+
 std::vector<TargetStats> target_stats(const SuiteRun& run, std::size_t problem,
                                       const std::vector<const RunRecord*>& rs) {
     std::vector<TargetStats> out;
@@ -83,16 +122,18 @@ ProblemStats problem_stats(const SuiteRun& run, std::size_t p) {
     const std::size_t ref_index = static_cast<std::size_t>(
         std::find(s.algorithms.begin(), s.algorithms.end(), s.reference) - s.algorithms.begin());
     const auto ref_costs = final_costs(runs_of(run, p, ref_index));
-    std::vector<double> medians;
     for (std::size_t a = 0; a < s.algorithms.size(); ++a) {
         ps.algorithms.push_back(algorithm_stats(run, p, a));
         auto& st = ps.algorithms.back();
-        medians.push_back(st.median.value_or(HUGE_VAL));
         if (a != ref_index && st.median && !ref_costs.empty())
-            st.test = opt::stats::mann_whitney_u(final_costs(runs_of(run, p, a)), ref_costs);
+            st.test = opt::stats::mann_whitney_u(final_costs(runs_of(run, p, a)), ref_costs,
+                                                 s.tie_tolerance);
     }
     const auto holm = holm_of_tested(ps.algorithms);
-    const auto ranks = opt::stats::average_ranks(medians);
+    std::vector<std::vector<double>> costs;
+    for (std::size_t a = 0; a < s.algorithms.size(); ++a)
+        costs.push_back(final_costs(runs_of(run, p, a)));
+    const auto ranks = significance_ranks(costs, s.tie_tolerance);
     for (std::size_t a = 0; a < ps.algorithms.size(); ++a) {
         ps.algorithms[a].p_holm = holm[a];
         ps.algorithms[a].rank = ranks[a];
@@ -100,7 +141,7 @@ ProblemStats problem_stats(const SuiteRun& run, std::size_t p) {
     return ps;
 }
 
-// Mean over problems of each algorithm's rank by median final cost; a stable sort keeps ties in
+// Mean over problems of each algorithm's rank by significance groups; a stable sort keeps ties in
 // the suite's order.
 std::vector<RankingEntry> overall_ranking(const SuiteStats& st) {
     std::vector<std::pair<double, std::size_t>> overall;
@@ -279,8 +320,10 @@ std::string statistics_markdown(const SuiteStats& s) {
     std::string md = markdown_header(s);
     for (const auto& p : s.problems) md += problem_section(p, s.target_offsets);
     md +=
-        "\n## Ranking\n\nMean over problems of each algorithm's rank by median final cost (1 = "
-        "best).\n\n"
+        "\n## Ranking\n\nMean over problems of each algorithm's rank (1 = best) by significance "
+        "groups: in order of median final cost, an algorithm shares the place of the group's "
+        "leader while a two-sided Mann–Whitney test does not tell their final costs apart "
+        "(p >= 0.05; costs within the suite's tie tolerance are equal).\n\n"
         "| place | algorithm | mean rank |\n|---|---|---|\n";
     for (std::size_t k = 0; k < s.ranking.size(); ++k)
         md += fmt::format("| {} | {} | {:.2f} |\n", k + 1, s.ranking[k].algorithm,

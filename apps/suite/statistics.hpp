@@ -35,7 +35,8 @@ struct AlgorithmStats {
     // Holm-adjusted over the algorithms tested on the problem; unset for the reference itself.
     std::optional<opt::stats::MannWhitneyResult> test;
     double p_holm = 0;
-    double rank = 0;  // by median final cost among the problem's algorithms (1 = best)
+    // Among the problem's algorithms by significance groups (significance_ranks; 1 = best).
+    double rank = 0;
 };
 
 struct ProblemStats {
@@ -63,6 +64,14 @@ struct SuiteStats {
     std::vector<ProblemStats> problems;
     std::vector<RankingEntry> ranking;  // best mean rank first (ties in the suite's order)
 };
+
+// Per algorithm (its final costs; empty: no run), the rank by significance groups: sorted by
+// median (within rel_tol: tied), a group is the first unplaced algorithm and those after it whose
+// costs a two-sided Mann–Whitney test (p >= 0.05) does not tell from the leader's; the group
+// shares the mean of its places. So 3 seeds against 3, whose smallest exact p is 0.1, never
+// separate, and two medians that differ in the 12th digit share a place.
+std::vector<double> significance_ranks(const std::vector<std::vector<double>>& costs,
+                                       double rel_tol);
 
 SuiteStats suite_statistics(const SuiteRun& run);
 nlohmann::ordered_json statistics_json(const SuiteStats& stats);

@@ -113,7 +113,7 @@ Suite load_suite(const std::string& path) {
     const Json root = parse_strict_json(read_text_file(path, "suite file"), path);
     ObjectReader r(root, "", path);
     r.allow_only({"name", "description", "problems", "algorithms", "reference", "seeds",
-                  "max_evals", "run_time_limit", "time_limit", "targets"});
+                  "max_evals", "run_time_limit", "time_limit", "targets", "tie_tolerance"});
     Suite s;
     s.source = path;
     s.name = r.required_string("name");
@@ -205,6 +205,11 @@ Suite load_suite(const std::string& path) {
     if (auto t = r.number("time_limit")) {
         require_positive(r, "time_limit", *t);
         s.time_limit = t;
+    }
+    if (auto t = r.number("tie_tolerance")) {
+        if (!(*t >= 0.0 && *t < 1.0))
+            r.fail("tie_tolerance", "must be a relative difference in [0, 1) (default 1e-9)");
+        s.tie_tolerance = *t;
     }
     if (r.has("targets")) {
         const Json& t = r.at("targets");
@@ -407,6 +412,22 @@ bool has_history(const SuiteRun& run, std::size_t problem) {
     });
 }
 
+// Line styles 1..n that keep 20 algorithms apart: ten colours (Tableau 10) × dash patterns
+// (solid for the first ten, then dashed, dotted, dash-dot); a band takes its line's colour.
+const char* algorithm_colour(std::size_t a) {
+    static const char* const colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
+                                          "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
+    return colours[a % 10];
+}
+std::string algorithm_styles(std::size_t n) {
+    static const char* const dashes[] = {"1", "(8,4)", "(2,3)", "(8,3,2,3)"};
+    std::string gp;
+    for (std::size_t a = 0; a < n; ++a)
+        gp += fmt::format("set style line {} lc rgb '{}' dt {} lw 2\n", a + 1, algorithm_colour(a),
+                          dashes[(a / 10) % 4]);
+    return gp;
+}
+
 void write_plots(const SuiteRun& run, const std::string& dir) {
     const Suite& s = run.suite;
     const auto grid = evaluation_grid(s.max_evals);
@@ -449,32 +470,45 @@ void write_plots(const SuiteRun& run, const std::string& dir) {
         write_file_atomically(dir + "/convergence_" + base + ".csv", csv);
         write_file_atomically(dir + "/ecdf_" + base + ".csv", ecdf);
 
+        // f − f_best on log axes (f_best: the best known cost, else the best any run found;
+        // gaps at or below 1e-9·|f_best| are drawn at that floor), x from 1 to the budget.
+        const double f_best = run.target_base[p];
+        const double floor = std::max(1e-9 * std::abs(f_best), 1e-300);
         std::string body = fmt::format(
-            "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'best cost so far "
-            "(median, 10-90% band)'\n"
-            "set logscale xy\nset key noenhanced\nplot ",
-            gp_quote(s.problems[p].id + ": convergence over " + std::to_string(s.seeds.size()) +
-                     " seeds"));
+            "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'f − f_{{best}} "
+            "(median, 10-90 % band)'\n"
+            "set logscale xy\nset mxtics 10\nset mytics 10\nset grid xtics ytics mytics\n"
+            "set xrange [1:{}]\nset format y '10^{{%L}}'\n"
+            "fbest = {:.17g}\ngapfloor = {:.17g}\n"
+            "gap(f) = f - fbest > gapfloor ? f - fbest : gapfloor\n"
+            "set key outside right top noenhanced font ',9' spacing 0.9\n{}plot ",
+            gp_quote(fmt::format("{}: convergence over {} seeds (f_best = {:.6g}, {})",
+                                 s.problems[p].id, s.seeds.size(), f_best,
+                                 s.problems[p].best_known ? "best known" : "best found")),
+            s.max_evals, f_best, floor, algorithm_styles(s.algorithms.size()));
         for (std::size_t a = 0; a < s.algorithms.size(); ++a) {
             const int col = 2 + 3 * static_cast<int>(a);
             body += fmt::format(
-                "{}'convergence_{}.csv' skip 1 using 1:{}:{} with filledcurves fc lt {} fs "
-                "transparent solid 0.15 notitle, "
-                "'' skip 1 using 1:{} with lines lt {} lw 2 title {}",
-                a ? ", \\\n     " : "", base, col + 1, col + 2, a + 1, col, a + 1,
+                "{}'convergence_{}.csv' skip 1 using 1:(gap(${})):(gap(${})) with filledcurves "
+                "fc rgb '{}' fs transparent solid 0.10 notitle, "
+                "'' skip 1 using 1:(gap(${})) with lines ls {} title {}",
+                a ? ", \\\n     " : "", base, col + 1, col + 2, algorithm_colour(a), col, a + 1,
                 gp_quote(s.algorithms[a]));
         }
-        render_plot(dir, "convergence_" + base, body);
+        render_plot(dir, "convergence_" + base, body, 1100, 620);
 
         std::string eb = fmt::format(
             "set title {} noenhanced\nset xlabel 'evaluations'\nset ylabel 'fraction of (run, "
             "target) pairs reached'\n"
-            "set logscale x\nset yrange [0:1.02]\nset key noenhanced\nplot ",
-            gp_quote(s.problems[p].id + ": ECDF of targets reached"));
+            "set logscale x\nset mxtics 10\nset xrange [1:{}]\nset yrange [0:1.02]\n"
+            "set key outside right top noenhanced font ',9' spacing 0.9\n{}plot ",
+            gp_quote(s.problems[p].id + ": ECDF of targets reached"), s.max_evals,
+            algorithm_styles(s.algorithms.size()));
         for (std::size_t a = 0; a < s.algorithms.size(); ++a)
             eb +=
-                fmt::format("{}'ecdf_{}.csv' skip 1 using 1:{} with steps lt {} lw 2 title {}",
+                fmt::format("{}'ecdf_{}.csv' skip 1 using 1:{} with steps ls {} title {}",
                             a ? ", \\\n     " : "", base, a + 2, a + 1, gp_quote(s.algorithms[a]));
+        render_plot(dir, "ecdf_" + base, eb, 1100, 620);
         render_plot(dir, "ecdf_" + base, eb);
     }
 }

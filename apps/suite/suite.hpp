@@ -52,6 +52,9 @@ struct Suite {
     std::optional<double> time_limit;      // s, the whole suite
     // Relative to the problem's best known cost (data/best_known.json), else to the best found.
     std::vector<double> target_offsets = {0.01, 0.05, 0.10};
+    // Final costs within this relative difference are ties for the ranks and the rank tests
+    // (suite key "tie_tolerance"): 0.0055315800270 and 0.0055315800271 are the same cost.
+    double tie_tolerance = 1e-9;
 };
 
 // Strict, like scenarios: unknown keys are errors naming the field. A problem's scenario is a
