@@ -11,7 +11,7 @@ add_subdirectory(service)    # tuner serve / submit / status / fetch, the job st
 add_subdirectory(cli)        # the option sets of simulate, tuner and compare
 
 add_executable(simulate simulate.cpp)
-target_link_libraries(simulate PRIVATE tuner_cli_simulate)
+target_link_libraries(simulate PRIVATE tuner_cli_simulate tuner_plot)
 
 add_executable(tuner tuner.cpp)
 target_link_libraries(tuner PRIVATE tuner_cli_tuner tuner_mpi tuner_service tuner_reproduce)

@@ -7,6 +7,7 @@
 
 #include "apps/cli/simulate_options.hpp"
 #include "apps/common/app_common.hpp"
+#include "apps/plot/simulate_plot.hpp"
 #include "core/atomic_file.hpp"
 #include "core/errors.hpp"
 #include "core/simulator.hpp"
@@ -39,12 +40,19 @@ int main(int argc, char** argv) {
         // The result is printed first, then the trajectory written (a failed write names the flag
         // and the file, exit 1).
         auto write_trajectory = [&] {
-            if (o.trajectory_path.empty()) return kExitOk;
+            if (o.trajectory_path.empty() && o.plot_path.empty()) return kExitOk;
             flush_stdout();
-            std::vector<TrajectorySample> samples;
-            rollout(scenario, controller, gains, scenario.plant, &samples);
-            write_output_flag("--trajectory", o.trajectory_path,
-                              trajectory_csv(controller, scenario, samples));
+            if (!o.trajectory_path.empty()) {
+                std::vector<TrajectorySample> samples;
+                rollout(scenario, controller, gains, scenario.plant, &samples);
+                write_output_flag("--trajectory", o.trajectory_path,
+                                  trajectory_csv(controller, scenario, samples));
+            }
+            if (!o.plot_path.empty() &&
+                !plot_simulation(o.plot_path, controller, scenario, gains).rendered)
+                throw WriteError("--plot", o.plot_path +
+                                               ": not drawn (gnuplot missing or failed); its "
+                                               "script and data are beside it");
             return kExitOk;
         };
 

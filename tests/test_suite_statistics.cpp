@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 
 #include "apps/suite/statistics.hpp"
 #include "apps/suite/suite.hpp"
@@ -153,6 +155,30 @@ TEST(SuiteStatistics, RanksAreSignificanceGroupsWithTiesWithinTheTolerance) {
     EXPECT_EQ(
         significance_ranks({{1, 2, 3, 4, 5}, {2.5, 3.5, 4.5, 5.5, 6.5}, {5.1, 6, 7, 8, 9}}, 1e-9),
         (std::vector<double>{1.5, 1.5, 3}));
+}
+
+TEST(SuiteStatistics, TheSuiteKeyTieToleranceIsReadAndChecked) {
+    const std::string path = ::testing::TempDir() + "/tie_tolerance_suite.json";
+    const auto suite_with = [&](const std::string& tol) {
+        std::ofstream(path) << R"({"name": "t", "algorithms": ["pso:paper"], "problems": [)"
+                            << R"({"controller": "stsmc", "scenario": "paper-nominal"}])" << tol
+                            << "}";
+        return load_suite(path);
+    };
+    EXPECT_EQ(suite_with("").tie_tolerance, 1e-9);
+    EXPECT_EQ(suite_with(R"(, "tie_tolerance": 0.001)").tie_tolerance, 0.001);
+    EXPECT_EQ(suite_with(R"(, "tie_tolerance": 0)").tie_tolerance, 0.0);
+    for (const char* bad : {R"(, "tie_tolerance": -1e-9)", R"(, "tie_tolerance": 1)",
+                            R"(, "tie_tolerance": "small")"}) {
+        try {
+            suite_with(bad);
+            ADD_FAILURE() << bad << " was accepted";
+        } catch (const std::exception& e) {
+            EXPECT_NE(std::string(e.what()).find("tie_tolerance"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+        }
+    }
+    std::remove(path.c_str());
 }
 
 SuiteStats hand_made_stats() {

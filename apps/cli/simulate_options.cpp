@@ -20,6 +20,10 @@ void add_simulate_options(CLI::App& app, SimulateOptions& o) {
     app.add_option("--trajectory", o.trajectory_path,
                    "write the nominal plant's trajectory as CSV (t,theta,omega,theta_ref,error,u, "
                    "the controller's own signals, phi; theta_meas,omega_meas with a sensor)");
+    app.add_option("--plot", o.plot_path,
+                   "draw the rollout as FILE.png (gnuplot): θ with θd, the error, u (zoomed on "
+                   "the end when it chatters), φ̂ against φ for astsmc; one trace per plant "
+                   "variant; the data (FILE_nominal.csv, FILE_plantK.csv) and FILE.gp beside it");
     app.add_flag("--list-controllers", o.list_controllers,
                  "list the controllers, their gains and default boxes, and exit");
     add_log_level(app, o.log_level);
@@ -33,6 +37,10 @@ SimulateInputs parse_simulate_flags(const CLI::App& app, const SimulateOptions& 
         throw UsageError("--gains", "is required, e.g. --gains 6.8089,4.9999,3.7992");
     if (app.count("--trajectory") && o.trajectory_path.empty())
         throw UsageError("--trajectory", "empty path");
+    if (app.count("--plot") && o.plot_path.empty()) throw UsageError("--plot", "empty path");
+    if (!o.plot_path.empty() &&
+        (o.plot_path.size() < 5 || o.plot_path.substr(o.plot_path.size() - 4) != ".png"))
+        throw UsageError("--plot", o.plot_path + ": must name a .png file");
     SimulateInputs in;
     in.controller = parse_controller_flag("--controller", o.controller);
     in.gains = parse_gains_flag("--gains", o.gains, in.controller);
@@ -41,6 +49,7 @@ SimulateInputs parse_simulate_flags(const CLI::App& app, const SimulateOptions& 
 
 void check_simulate_outputs(const SimulateOptions& o) {
     if (!o.trajectory_path.empty()) check_output_flag("--trajectory", o.trajectory_path);
+    if (!o.plot_path.empty()) check_output_flag("--plot", o.plot_path);
 }
 
 }  // namespace pendulum::app

@@ -11,7 +11,7 @@
 
 namespace pendulum::app {
 struct SimulateOptions {
-    std::string controller, gains, scenario_path, trajectory_path, log_level = "warn";
+    std::string controller, gains, scenario_path, trajectory_path, plot_path, log_level = "warn";
     bool json = false, list_controllers = false;
 };
 void add_simulate_options(CLI::App& app, SimulateOptions& o);

@@ -29,6 +29,20 @@ std::string gp_quote(const std::string& s) {
     return out + "'";
 }
 
+std::string fit_y(const std::vector<std::pair<std::string, std::string>>& curves,
+                  const std::string& t0, const std::string& t1) {
+    std::string gp = "lo = 1e300; hi = -1e300\n";
+    for (const auto& [file, expr] : curves)
+        gp += fmt::format(
+            "stats [{}:{}][*:*] '{}' skip 1 using 1:({}) nooutput\n"
+            "lo = STATS_min_y < lo ? STATS_min_y : lo; hi = STATS_max_y > hi ? STATS_max_y : hi\n",
+            t0, t1, file, expr);
+    gp +=
+        "pad = 0.08 * (hi - lo) + 1e-9 * (abs(hi) + abs(lo)) + 1e-12\n"
+        "set yrange [lo - pad : hi + pad]\n";
+    return gp;
+}
+
 bool render_plot(const std::string& dir, const std::string& name, const std::string& body,
                  int width, int height) {
     const std::string script = fmt::format(

@@ -68,23 +68,6 @@ std::string traj_name(const std::string& scenario, ControllerKind c, const char*
     return fmt::format("traj_{}_{}_{}", file_name_part(scenario), controller_name(c), which);
 }
 
-// The gnuplot lines that fit the y axis to a window of time: `stats` over each (file, column
-// expression) for t in [t0, t1] (t1 "*" for the end), then a yrange with 8 % of slack. So a panel
-// is scaled to the part of the run it is about, not to a transient drawn in another panel.
-std::string fit_y(const std::vector<std::pair<std::string, std::string>>& curves,
-                  const std::string& t0, const std::string& t1) {
-    std::string gp = "lo = 1e300; hi = -1e300\n";
-    for (const auto& [file, expr] : curves)
-        gp += fmt::format(
-            "stats [{}:{}][*:*] '{}' skip 1 using 1:({}) nooutput\n"
-            "lo = STATS_min_y < lo ? STATS_min_y : lo; hi = STATS_max_y > hi ? STATS_max_y : hi\n",
-            t0, t1, file, expr);
-    gp +=
-        "pad = 0.08 * (hi - lo) + 1e-9 * (abs(hi) + abs(lo)) + 1e-12\n"
-        "set yrange [lo - pad : hi + pad]\n";
-    return gp;
-}
-
 // The two gain sets of a figure, in one style everywhere: the paper's solid blue, the found
 // ones dashed red.
 struct GainsStyle {
