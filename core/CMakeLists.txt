@@ -58,12 +58,12 @@ if(TUNER_COMPILER_HAS_MAVX512 AND TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROC
   target_compile_definitions(tuner_core PRIVATE PENDULUM_HAVE_AVX512_KERNEL=1)
 endif()
 
-# Sanitizer builds: the sanitizers named in TUNER_KERNEL_NO_SANITIZE (scripts/sanitize.sh sets
-# "address") are switched off for the batched SIMD kernel, core/batch_kernel.cpp, in all three of
-# its compilations (generic, AVX2, AVX-512), while everything else keeps them, UBSan in the kernel
-# too. Under AddressSanitizer every vector load and store of the kernel is a library call
-# (__asan_loadN/__asan_storeN), which made the ASan pass of the test suite its longest part by
-# far. The same template, instantiated for one lane (core/simulator.cpp, what `rollout` and
+# Sanitizer builds: the sanitizers named in TUNER_KERNEL_NO_SANITIZE (scripts/sanitize.sh and
+# fuzz.sh set "address,undefined") are switched off for the batched SIMD kernel,
+# core/batch_kernel.cpp, in all three of its compilations (generic, AVX2, AVX-512), while
+# everything else keeps them. Under AddressSanitizer every vector load and store of the kernel is
+# a library call (__asan_loadN/__asan_storeN), which made the ASan pass of the test suite its
+# longest part by far, and with UBSan clang needs minutes of CPU per object instead of seconds. The same template, instantiated for one lane (core/simulator.cpp, what `rollout` and
 # `simulate` run), stays under ASan, and the tests check the two bit for bit.
 set(TUNER_KERNEL_NO_SANITIZE "" CACHE STRING
     "Sanitizers left out of the SIMD kernel objects in a sanitizer build, e.g. address")

@@ -46,15 +46,16 @@ if [ -z "$cxx" ]; then
   exit 1
 fi
 
-# The batched SIMD kernel (core/batch_kernel.cpp, three objects) without ASan, with UBSan, as in
-# scripts/sanitize.sh: clang took over 5 minutes of CPU for each of its ASan objects, most of this
-# script's time, while the targets reach it only through fuzz_cli's tiny tuning runs; its one-lane
-# instantiation (core/simulator.cpp, what fuzz_scenario's rollouts run) keeps ASan.
+# The batched SIMD kernel (core/batch_kernel.cpp, three objects) without ASan and UBSan, as in
+# scripts/sanitize.sh: clang took minutes of CPU for each of its sanitized objects (over 5 with
+# ASan, over 8.5 with UBSan alone, 9 s with neither), most of this script's time, while the
+# targets reach it only through fuzz_cli's tiny tuning runs; its one-lane instantiation
+# (core/simulator.cpp, what fuzz_scenario's rollouts run) keeps both.
 build=build-fuzz
 cmake -S . -B "$build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
   -DTUNER_FUZZ=ON -DTUNER_SANITIZE=address,undefined -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all" \
-  -DTUNER_KERNEL_NO_SANITIZE=address \
+  -DTUNER_KERNEL_NO_SANITIZE=address,undefined \
   -DTUNER_BUILD_TESTS=OFF -DTUNER_BUILD_BENCHMARKS=OFF >"$build.configure.log" 2>&1 ||
   { cat "$build.configure.log" >&2; exit 1; }
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"

@@ -93,16 +93,18 @@ run_asan() {
   # were left out here under GCC for speed (pointer-overflow, alignment, null). GCC stays the
   # compiler of the normal build and of the TSan pass.
   # The batched SIMD kernel (core/batch_kernel.cpp: its generic, AVX2 and AVX-512 objects;
-  # core/CMakeLists.txt, TUNER_KERNEL_NO_SANITIZE) is compiled without ASan but with all of UBSan.
-  # Under ASan each of its vector loads and stores is a library call (__asan_loadN/storeN): the
-  # pass spent most of its time in it (one bit-identity test took 536 s), and clang takes minutes
-  # of CPU to compile it. The same template instantiated for one lane (core/simulator.cpp: rollout,
-  # simulate, the scalar reference the batched kernel is checked against bit for bit) and all the
-  # rest of the project keep ASan.
+  # core/CMakeLists.txt, TUNER_KERNEL_NO_SANITIZE) is compiled without ASan and UBSan. Under ASan
+  # each of its vector loads and stores is a library call (__asan_loadN/storeN): the pass spent
+  # most of its time in it (one bit-identity test took 536 s). With UBSan alone clang still needed
+  # over 8.5 minutes of CPU for one of the three objects (it was stopped there), against 8.8 s with
+  # neither; six such objects (here and in the fuzz build) were most of CI's time. The same
+  # template instantiated for one lane (core/simulator.cpp: rollout, simulate, the scalar
+  # reference the batched kernel is checked against bit for bit, on every controller) and all
+  # the rest of the project keep ASan and UBSan.
   local cxx
   cxx="$(find_clang)"
   configure_and_build build-asan "$cxx" "address,undefined" "-fno-sanitize-recover=all" \
-    -DTUNER_KERNEL_NO_SANITIZE=address
+    -DTUNER_KERNEL_NO_SANITIZE=address,undefined
   local leaks=0
   if lsan_works; then leaks=1; else echo "sanitize: LeakSanitizer does not work here; detect_leaks=0"; fi
   export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=$leaks:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1:symbolize=1"
