@@ -55,6 +55,12 @@ endif()
 add_subdirectory(core)
 add_subdirectory(optimizers)
 add_subdirectory(apps)
+# The Python module (python/, README "Python"), when pybind11 is there; not in the sanitizer and
+# fuzz builds.
+set(TUNER_PYTHON_MODULE OFF)
+if(NOT TUNER_SANITIZE AND NOT TUNER_FUZZ)
+  add_subdirectory(python)
+endif()
 if(TUNER_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()

@@ -141,6 +141,29 @@ void BM_PsoOverheadPerIteration(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations() * 100);  // iterations per second
 }
 
+// One CostEngine::evaluate of a 30-vector batch (a PSO swarm) of stsmc on one thread, on
+// paper-nominal (Arg 5000: its 5000 steps) or on the same scenario cut to 10 steps (Arg 10),
+// where the call's own overhead shows. benchmarks/python_overhead.py times the same batches
+// through the Python module and reports the per-evaluation overhead against this.
+void BM_EngineBatch30(benchmark::State& state) {
+    Scenario s = scenario_named("paper-nominal", SimulationMode::zoh);
+    s.steps = state.range(0);
+    s.horizon = static_cast<double>(s.steps) * s.dt;
+    CostEngine engine(s, controller_kind("stsmc"), 1);
+    const auto& info = controller_info(engine.controller());
+    std::vector<double> x;
+    for (int i = 0; i < 30; ++i)
+        for (std::size_t j = 0; j < info.dimension(); ++j)
+            x.push_back(info.lower[j] + (info.upper[j] - info.lower[j]) * (i + 0.5) / 30.0);
+    std::vector<double> f(30);
+    for (auto _ : state) {
+        engine.evaluate(x, f);
+        benchmark::DoNotOptimize(f.data());
+    }
+    state.SetItemsProcessed(state.iterations() * 30);  // evaluations per second
+    state.counters["ns_per_eval"] = ns_per(static_cast<double>(state.iterations() * 30));
+}
+
 }  // namespace
 
 // Every controller in both modes: scalar, then batched on each SIMD target, zoh beside
@@ -176,5 +199,6 @@ int register_rollout_benchmarks() {
 BENCHMARK(BM_BatchHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoPaperNominal)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoOverheadPerIteration)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_EngineBatch30)->Arg(10)->Arg(5000)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_MAIN();

@@ -19,6 +19,9 @@ packages=(
   clang-format clang-tidy
   # the optional MPI build (-DWITH_MPI=ON; README "Running on a cluster with MPI"), which CI tests
   libopenmpi-dev openmpi-bin
+  # the Python module pendulum_tuner (python/; README "Python") and its pytest tests (SciPy's
+  # differential evolution drives the cost engine there)
+  pybind11-dev python3-dev python3-numpy python3-scipy python3-pytest
 )
 
 missing=()

@@ -70,3 +70,14 @@ if(WITH_MPI)
   add_dependencies(mpi_tests tuner compare)
   gtest_discover_tests(mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mpi RUN_SERIAL TRUE)
 endif()
+
+# The Python module (python/): its pytest tests against `simulate --json` and `tuner --json`, bit
+# for bit, and on bad arrays. Exit 77 (skipped, with the reason) when the module was not built or
+# NumPy, SciPy or pytest are missing. Not in the sanitizer and fuzz builds (no module there).
+if(Python3_FOUND AND NOT TUNER_SANITIZE AND NOT TUNER_FUZZ)
+  add_test(NAME python_module
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_tests.py
+                   ${CMAKE_BINARY_DIR}/python ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 300 SKIP_RETURN_CODE 77
+                       PROCESSORS 2)
+endif()
