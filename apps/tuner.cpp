@@ -10,6 +10,8 @@
 
 #include "apps/cli/tuner_options.hpp"
 #include "apps/common/app_common.hpp"
+#include "apps/export/c_export.hpp"
+#include "apps/export/export_cli.hpp"
 #include "apps/mpi/mpi_support.hpp"
 #include "apps/reproduce/reproduce.hpp"
 #include "apps/service/serve_cli.hpp"
@@ -157,6 +159,8 @@ int main(int argc, char** argv) {
     // The tuning service: `tuner serve` and its clients `submit`, `status`, `fetch`
     // (apps/service/serve*.cpp).
     const auto service = serve::add_service_commands(app);
+    // `tuner export`: a controller with its gains as C for the rig (apps/export/).
+    const auto export_command = exporter::add_export_command(app);
 
     // Under mpirun (MPI build): rank 0 tunes, the others evaluate their share of every batch.
     const mpi::World world = mpi::init(&argc, &argv);
@@ -179,6 +183,7 @@ int main(int argc, char** argv) {
             return kExitOk;
         }
         if (const auto rc = serve::run_service_command(*service)) return *rc;
+        if (const auto rc = exporter::run_export_command(*export_command)) return *rc;
         if (reproduce->parsed()) {
             install_cancel_handlers();
             return signal_exit_code(run_reproduce(repro, cancel_flag()));
@@ -195,6 +200,16 @@ int main(int argc, char** argv) {
             } catch (const std::exception& e) {
                 throw UsageError("--ioh", e.what());
             }
+        }
+
+        if (!o.export_c_dir.empty() && world.root()) {
+            try {  // a continuous scenario cannot be exported: say so before the run
+                exporter::generate_c(req.controller, controller_info(req.controller).example_gains,
+                                     req.scenario);
+            } catch (const InputError& e) {
+                throw UsageError("--export-c", e.what());
+            }
+            exporter::check_export_dir("--export-c", o.export_c_dir);
         }
 
         if (mpi::fault_injected(world, "setup"))
@@ -261,6 +276,13 @@ int main(int argc, char** argv) {
                 write_ioh(o.ioh_dir, req, out.result);
             } catch (const std::exception& e) {
                 failures.push_back(std::string("--ioh: ") + e.what());
+            }
+        }
+        if (!o.export_c_dir.empty() && !out.result.best_x.empty()) {
+            try {
+                exporter::export_c(o.export_c_dir, req.controller, out.result.best_x, req.scenario);
+            } catch (const std::exception& e) {
+                failures.push_back(std::string("--export-c: ") + e.what());
             }
         }
         if (!failures.empty()) throw WriteError("", fmt::format("{}", fmt::join(failures, "; ")));

@@ -49,6 +49,9 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
     app.add_option("--ioh", o.ioh_dir,
                    "also write the run in IOHprofiler's format into this folder (for IOHanalyzer)");
 
+    app.add_option("--export-c", o.export_c_dir,
+                   "also write the best gains as C99 for the rig into this folder (tuner export)");
+
     ReproduceOptions& r = o.repro;
     o.reproduce = app.add_subcommand(
         "reproduce", "regenerate the paper's Tables 3-5 and Figures 3-12 beside our results");
