@@ -482,7 +482,8 @@ every {dt} s:          /* {rate} Hz, the scenario's sample rate */
     apply u and hold it until the next sample
 ```
 
-Units: theta in rad (0 = hanging down, positive as the propeller pushes), theta_dot in rad/s;
+Units: theta in rad (0 where the pendulum hangs at rest, positive the way a positive u turns
+it), theta_dot in rad/s;
 theta_d, theta_dot_d, theta_ddot_d the reference angle (rad) and its first two derivatives
 (rad/s, rad/s^2; 0 for a constant set point); u in volts across the motor. u_max = {umax}:
 the returned u is already clipped there.
@@ -513,7 +514,7 @@ differ.
         fmt::arg("scen", scenario.name), fmt::arg("src", scenario.source),
         fmt::arg("sinnote", needs_sine ? ", sin, fabs" : ""), fmt::arg("P", P),
         fmt::arg("umaxrow", setup.clip ? ", `" + P + "_U_MAX`" : ""),
-        fmt::arg("dt", fmt::format("{:.17g}", setup.h)),
+        fmt::arg("dt", fmt::format("{}", setup.h)),
         fmt::arg("rate", fmt::format("{:.10g}", 1.0 / setup.h)), fmt::arg("umax", umax_text),
         fmt::arg("gains", gains_text), fmt::arg("J", both(pl.J)), fmt::arg("km", both(pl.km)),
         fmt::arg("C", both(pl.C)), fmt::arg("m", both(pl.m)), fmt::arg("d", both(pl.d)),
