@@ -181,6 +181,13 @@ TEST(SuiteStatistics, TheSuiteKeyTieToleranceIsReadAndChecked) {
     std::remove(path.c_str());
 }
 
+TEST(SuiteProgress, TheLineCountsRunsAndEstimatesTheRestFromTheMeanRun) {
+    // 3 of 10 runs in 6 s: 2 s a run, 7 left: about 14 s.
+    EXPECT_EQ(progress_line(3, 10, 6.0), "runs 3/10  elapsed 6.0 s  about 14 s left");
+    EXPECT_EQ(progress_line(0, 10, 0.5), "runs 0/10  elapsed 0.5 s");      // nothing to go on
+    EXPECT_EQ(progress_line(10, 10, 20.0), "runs 10/10  elapsed 20.0 s");  // done
+}
+
 SuiteStats hand_made_stats() {
     SuiteStats s;
     s.suite = "hand";

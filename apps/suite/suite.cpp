@@ -227,6 +227,14 @@ Suite load_suite(const std::string& path) {
     return s;
 }
 
+std::string progress_line(std::size_t done, std::size_t total, double elapsed_s) {
+    std::string line = fmt::format("runs {}/{}  elapsed {:.1f} s", done, total, elapsed_s);
+    if (done > 0 && done < total)
+        line += fmt::format("  about {:.0f} s left", elapsed_s / static_cast<double>(done) *
+                                                         static_cast<double>(total - done));
+    return line;
+}
+
 std::string_view run_status_name(RunStatus s) {
     switch (s) {
         case RunStatus::finished:
@@ -306,8 +314,8 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
             const std::size_t n = ++done;
             if (progress) {
                 std::lock_guard lock(progress_mutex);
-                std::fprintf(stderr, "\r  runs %zu/%zu  elapsed %.1f s   ", n, out.runs.size(),
-                             elapsed());
+                std::fprintf(stderr, "\r  %s   ",
+                             progress_line(n, out.runs.size(), elapsed()).c_str());
             }
         });
     });

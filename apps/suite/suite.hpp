@@ -93,8 +93,13 @@ struct RunSharing {
     std::function<bool(std::size_t run)> owns;
     std::function<void(std::vector<RunRecord>& runs)> gather;
 };
+// show_progress: a line on stderr, rewritten as runs finish, when stderr is a terminal
+// (progress_line); compare and reproduce pass !--quiet.
 SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* cancel,
                    bool show_progress, const RunSharing& sharing = {});
+// "runs 3/10  elapsed 6.0 s  about 14 s left": the estimate assumes the runs left take as long
+// as the finished ones did on average (none before the first run ends).
+std::string progress_line(std::size_t done, std::size_t total, double elapsed_s);
 
 // The runs of (problem, algorithm) that made at least one evaluation, in seed order, and their
 // final costs: what every statistic of a suite is computed over.
