@@ -69,13 +69,19 @@ int main(int argc, char** argv) {
         if (const int failed = phases.setup_done()) return failed;  // another rank printed why
 
         install_cancel_handlers();
-        RunSharing sharing;
-        if (world.distributed()) {
-            sharing.owns = [&](std::size_t i) { return mpi::owns_run(world, i); };
-            sharing.gather = [&](std::vector<RunRecord>& runs) { mpi::gather_runs(world, runs); };
-        }
-        const SuiteRun run =
-            run_suite(suite, o.threads, cancel_flag(), !o.quiet && world.root(), sharing);
+        const bool show_progress = !o.quiet && world.root();
+        // Under mpirun the runs are dealt to the ranks and their records carried to rank 0 as
+        // they end (a lost rank's unsent runs come back marked lost).
+        const SuiteRun run = [&] {
+            if (!world.distributed())
+                return run_suite(suite, o.threads, cancel_flag(), show_progress);
+            mpi::RunExchange exchange(
+                world, cancel_flag(),
+                suite.problems.size() * suite.algorithms.size() * suite.seeds.size());
+            const RunSharing sharing = exchange.sharing();
+            return exchange.run(
+                [&] { return run_suite(suite, o.threads, cancel_flag(), show_progress, sharing); });
+        }();
         phases.run_done();
         if (!world.root()) return kExitOk;
         const Summary summary = summarise(run);
@@ -115,6 +121,5 @@ int main(int argc, char** argv) {
         }
         return rc;
     });
-    mpi::finalize();
-    return exit_code;
+    return mpi::finalize(exit_code);
 }

@@ -222,7 +222,7 @@ int main(int argc, char** argv) {
             // mpirun sends SIGINT/SIGTERM to every rank: this one goes on serving until rank 0,
             // which stops at its next iteration, releases it.
             CostEngine engine(req.scenario, req.controller, req.threads);
-            mpi::DistributedEvaluator(engine, world).serve();
+            mpi::DistributedEvaluator(engine, world, cancel_flag()).serve();
             phases.run_done();
             return kExitOk;
         }
@@ -230,7 +230,8 @@ int main(int argc, char** argv) {
         TuningHooks hooks;
         if (world.distributed()) {
             hooks.objective = [&](CostEngine& engine) -> opt::BatchObjective {
-                distributed = std::make_unique<mpi::DistributedEvaluator>(engine, world);
+                distributed =
+                    std::make_unique<mpi::DistributedEvaluator>(engine, world, cancel_flag());
                 return [d = distributed.get()](std::span<const double> x, std::span<double> f) {
                     d->evaluate(x, f);
                 };
@@ -288,6 +289,5 @@ int main(int argc, char** argv) {
         if (!failures.empty()) throw WriteError("", fmt::format("{}", fmt::join(failures, "; ")));
         return signal_exit_code(kExitOk);
     });
-    mpi::finalize();
-    return rc;
+    return mpi::finalize(rc);
 }

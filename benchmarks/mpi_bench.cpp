@@ -4,6 +4,12 @@
 //   mpirun --allow-run-as-root -np 1 build/bin/mpi_bench --threads 2   # 1 rank x 2 threads
 //   mpirun --allow-run-as-root -np 2 build/bin/mpi_bench --threads 1   # 2 ranks x 1 thread
 //   mpirun --allow-run-as-root -np 2 build/bin/mpi_bench --threads 1 --one-step
+//   mpirun --allow-run-as-root -np 2 build/bin/mpi_bench --threads 1 --latency-us 30
+//
+// --latency-us L emulates a link with a one-way latency of L µs: every message of the
+// distributed evaluator is delivered L µs after it was sent (apps/mpi's TUNER_MPI_DELAY_US hook).
+// benchmarks/mpi_latency/run.sh sweeps ranks × latencies across test hosts and plots the
+// measured batch times beside the README's model.
 //
 // Rank 0 runs the benchmarks; the other ranks serve. A batch is one PSO swarm, 30 astsmc gain
 // vectors on hardware-robust (8 plant variants: 240 rollouts of 1000 steps).
@@ -60,6 +66,7 @@ void counters(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations() * kVectors);
     state.counters["ranks"] = g_world.size;
     state.counters["threads"] = g_threads;
+    state.counters["latency_us"] = mpi::emulated_latency_s() * 1e6;
 }
 
 void BM_DistributedBatch(benchmark::State& state) {
@@ -87,10 +94,14 @@ void BM_LocalShare(benchmark::State& state) {
 
 int main(int argc, char** argv) {
     g_world = mpi::init(&argc, &argv);
-    std::vector<char*> args;  // --threads N is ours; the rest goes to Google Benchmark
+    std::vector<char*> args;  // --threads N and --latency-us L are ours; the rest: Google Benchmark
     for (int i = 0; i < argc; ++i) {
         if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) {
             g_threads = std::atoi(argv[++i]);
+            continue;
+        }
+        if (std::strcmp(argv[i], "--latency-us") == 0 && i + 1 < argc) {
+            mpi::set_emulated_latency(std::atof(argv[++i]) * 1e-6);
             continue;
         }
         args.push_back(argv[i]);
@@ -108,8 +119,7 @@ int main(int argc, char** argv) {
     mpi::DistributedEvaluator evaluator(engine, g_world);
     if (!g_world.root()) {
         evaluator.serve();
-        mpi::finalize();
-        return 0;
+        return mpi::finalize(0);
     }
     g_eval = &evaluator;
     g_engine = &engine;
@@ -125,6 +135,5 @@ int main(int argc, char** argv) {
     benchmark::RunSpecifiedBenchmarks();
     evaluator.stop();
     benchmark::Shutdown();
-    mpi::finalize();
-    return 0;
+    return mpi::finalize(0);
 }

@@ -22,6 +22,9 @@ packages=(
   # the Python module pendulum_tuner (python/; README "Python") and its pytest tests (SciPy's
   # differential evolution drives the cost engine there)
   pybind11-dev python3-dev python3-numpy python3-scipy python3-pytest
+  # the MPI cross-host test (tests/mpi/hosts.sh): a one-node Slurm controller and daemons that
+  # the test starts itself, with munge for their credentials (iproute2 and util-linux are there)
+  slurm-wlm munge
 )
 
 missing=()

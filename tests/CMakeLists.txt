@@ -69,6 +69,22 @@ if(WITH_MPI)
                              TUNER_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   add_dependencies(mpi_tests tuner compare)
   gtest_discover_tests(mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS mpi RUN_SERIAL TRUE)
+
+  # Across test hosts (label mpi-hosts): tests/mpi/hosts.sh makes three hosts as network
+  # namespaces joined over TCP, plus a Slurm cluster of them, runs mpi_hosts_tests there and
+  # removes them on every exit; exit 77 (skipped) where namespaces cannot be made (not root).
+  add_executable(mpi_hosts_tests mpi/hosts_e2e.cpp e2e_support.cpp)
+  target_include_directories(mpi_hosts_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(mpi_hosts_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json fmt::fmt)
+  target_compile_definitions(mpi_hosts_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             TUNER_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(mpi_hosts_tests tuner compare)
+  add_dependencies(mpi_tests mpi_hosts_tests)
+  add_test(NAME mpi_hosts
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/hosts.sh --hosts 3 --slurm --deadline 240
+                   -- $<TARGET_FILE:mpi_hosts_tests>)
+  set_tests_properties(mpi_hosts PROPERTIES LABELS "mpi;mpi-hosts" SKIP_RETURN_CODE 77 TIMEOUT 300
+                       RUN_SERIAL TRUE)
 endif()
 
 # The Python module (python/): its pytest tests against `simulate --json` and `tuner --json`, bit

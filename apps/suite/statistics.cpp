@@ -173,6 +173,8 @@ SuiteStats suite_statistics(const SuiteRun& run) {
     st.wall_time_s = run.wall_time_s;
     st.hit_time_limit = run.hit_time_limit;
     st.interrupted = run.interrupted;
+    st.lost_ranks = run.lost_ranks;
+    for (const auto& r : run.runs) st.lost_runs += r.status == RunStatus::lost;
     for (std::size_t p = 0; p < s.problems.size(); ++p)
         st.problems.push_back(problem_stats(run, p));
     if (!st.problems.empty()) st.ranking = overall_ranking(st);
@@ -273,6 +275,10 @@ std::string markdown_header(const SuiteStats& s) {
             fmt::format("\n**The suite's time limit stopped {} run(s); their rows are marked.**\n",
                         s.unfinished_runs);
     if (s.interrupted) md += "\n**Interrupted: unfinished runs are marked.**\n";
+    if (!s.lost_ranks.empty())
+        md += fmt::format(
+            "\n**MPI: lost {}; the {} run(s) that did not arrive are marked `lost`.**\n",
+            fmt::join(s.lost_ranks, ", "), s.lost_runs);
     std::vector<std::string> offsets;
     for (double o : s.target_offsets) offsets.push_back(pct(o));
     md += fmt::format(
@@ -296,6 +302,7 @@ nlohmann::ordered_json statistics_json(const SuiteStats& s) {
     j["hit_time_limit"] = s.hit_time_limit;
     j["interrupted"] = s.interrupted;
     j["unfinished_runs"] = s.unfinished_runs;
+    if (!s.lost_ranks.empty()) j["lost_ranks"] = s.lost_ranks;
     auto problems = ojson::array();
     for (const auto& p : s.problems) {
         ojson pj;

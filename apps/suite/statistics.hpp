@@ -61,6 +61,8 @@ struct SuiteStats {
     std::size_t runs = 0, unfinished_runs = 0;
     double wall_time_s = 0;
     bool hit_time_limit = false, interrupted = false;
+    std::vector<std::string> lost_ranks;  // compare under mpirun: "rank 1 on node-b", each lost
+    std::size_t lost_runs = 0;            // runs marked lost (their rank was lost before sending)
     std::vector<ProblemStats> problems;
     std::vector<RankingEntry> ranking;  // best mean rank first (ties in the suite's order)
 };

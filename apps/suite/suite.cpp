@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <mutex>
 
@@ -245,6 +246,8 @@ std::string_view run_status_name(RunStatus s) {
             return "interrupted";
         case RunStatus::not_run:
             return "not_run";
+        case RunStatus::lost:
+            return "lost";
     }
     return "?";
 }
@@ -279,6 +282,17 @@ SuiteRun run_suite(const Suite& suite, int threads, const std::atomic<bool>* can
         tbb::parallel_for(std::size_t{0}, out.runs.size(), [&](std::size_t i) {
             RunRecord& rec = out.runs[i];
             if (sharing.owns && !sharing.owns(i)) return;  // another process's
+            // compare under mpirun: the record goes to rank 0 when the run ends, however it ends
+            // (not on an exception, which ends the job).
+            struct Finished {
+                const RunSharing& sharing;
+                std::size_t i;
+                const RunRecord& rec;
+                ~Finished() {
+                    if (sharing.finished && std::uncaught_exceptions() == 0)
+                        sharing.finished(i, rec);
+                }
+            } finished{sharing, i, rec};
             const SuiteProblem& problem = suite.problems[rec.problem];
             if (cancel && cancel->load()) {
                 rec.status = RunStatus::not_run;
@@ -583,7 +597,8 @@ void write_report(const SuiteRun& run, const Summary& summary, const std::string
                                   opt::history_csv(r.result));
     }
     write_file_atomically(dir + "/runs.csv", csv);
-    write_plots(run, dir);
+    // The figures last: the rest is on disk by then if a stopped run's time runs out (under
+    // mpirun, rank 0 has a second between SIGTERM and SIGKILL).
     std::string md = summary.markdown;
     md += "\n## Figures\n\n";
     for (std::size_t p = 0; p < s.problems.size(); ++p) {
@@ -596,6 +611,7 @@ void write_report(const SuiteRun& run, const Summary& summary, const std::string
     }
     write_file_atomically(dir + "/summary.md", md);
     write_file_atomically(dir + "/summary.json", summary.json.dump(2) + "\n");
+    write_plots(run, dir);
 }
 
 // ---------------------------------------------------------------------------------------------

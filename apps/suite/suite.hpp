@@ -63,7 +63,8 @@ struct Suite {
 Suite load_suite(const std::string& path);
 std::string suite_scenario_path(const std::string& suite_path, const std::string& scenario);
 
-enum class RunStatus { finished, suite_time_limit, interrupted, not_run };
+// lost: compare under mpirun lost the rank running it before the rank sent it (apps/mpi).
+enum class RunStatus { finished, suite_time_limit, interrupted, not_run, lost };
 std::string_view run_status_name(RunStatus s);
 
 struct RunRecord {
@@ -83,14 +84,17 @@ struct SuiteRun {
     double wall_time_s = 0;
     bool hit_time_limit = false;
     bool interrupted = false;
+    std::vector<std::string> lost_ranks;  // under mpirun: "rank 1 on node-b" for each rank lost
 };
 
 // Runs every (problem, algorithm, seed) with `threads` runs at once, each on a one-thread cost
 // engine, so the results do not depend on scheduling.
 // With `sharing` (compare under mpirun), this process runs only the runs it owns; gather then
 // fills in the others (on the process that writes the report) before the targets are computed.
+// `finished` is called (from a worker thread) as each owned run ends, not_run ones included.
 struct RunSharing {
     std::function<bool(std::size_t run)> owns;
+    std::function<void(std::size_t run, const RunRecord& record)> finished;
     std::function<void(std::vector<RunRecord>& runs)> gather;
 };
 // show_progress: a line on stderr, rewritten as runs finish, when stderr is a terminal

@@ -113,15 +113,23 @@ TEST(MpiTuner, BadInputOnOneRankEndsTheJobWithItsMessage) {
 TEST(MpiTuner, RankThatThrowsMidRunEndsTheJob) {
     const std::string dir = e2e::temp_dir();
     const auto t0 = std::chrono::steady_clock::now();
-    const auto r =
-        run_mpi(2, {"tuner", "--algo", "pso", "--controller", "stsmc", "--history", dir + "/h.csv"},
-                {"TUNER_MPI_FAULT=batch:1"});
+    const auto r = run_mpi(
+        2,
+        {"tuner", "--algo", "pso", "--controller", "stsmc", "--json", "--history", dir + "/h.csv"},
+        {"TUNER_MPI_FAULT=batch:1"});
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EXPECT_NE(r.exit_code, 0) << r.err;
     EXPECT_NE(r.exit_code, -1) << "timed out: " << r.err;
     EXPECT_EQ(occurrences(r.err, "tuner: failure: injected fault"), 1u) << r.err;
-    EXPECT_FALSE(e2e::exists(dir + "/h.csv"));  // no half-finished result claims to be one
     EXPECT_LT(s, 60.0);
+    // mpirun then stops rank 0 (SIGTERM, SIGKILL a second later). If rank 0 got to write its
+    // output, it said which rank it lost, and the output is a stopped run of whole batches.
+    if (e2e::exists(dir + "/h.csv")) {
+        EXPECT_EQ(occurrences(r.err, "tuner: failure: MPI: lost rank 1 on "), 1u) << r.err;
+        const auto j = nlohmann::json::parse(r.out);
+        EXPECT_EQ(j["stop_reason"], "interrupted");
+        EXPECT_EQ(j["evaluations"].get<int>() % 30, 0);
+    }
 }
 
 TEST(MpiCompare, TwoRanksWriteTheSameRunsAsOneProcess) {
