@@ -232,8 +232,14 @@ int main(int argc, char** argv) {
             hooks.objective = [&](CostEngine& engine) -> opt::BatchObjective {
                 distributed =
                     std::make_unique<mpi::DistributedEvaluator>(engine, world, cancel_flag());
+                // As run_tuning's own objective: a cancel abandons the batch (SIGINT/SIGTERM
+                // stops rank 0's cost engine between rollout groups), and the run stops there.
                 return [d = distributed.get()](std::span<const double> x, std::span<double> f) {
-                    d->evaluate(x, f);
+                    try {
+                        d->evaluate(x, f);
+                    } catch (const BatchCancelled&) {
+                        throw opt::EvaluationCancelled();
+                    }
                 };
             };
             hooks.after_search = [&] {

@@ -870,7 +870,17 @@ void DistributedEvaluator::evaluate(std::span<const double> gains, std::span<dou
         lock.unlock();
         const double own_start = now_s();
         const auto [b0, e0] = share_of(jobs, 0, world_.size);
-        shares[0] = evaluate_jobs(gains, count, b0, e0);
+        try {
+            shares[0] = evaluate_jobs(gains, count, b0, e0);
+        } catch (const BatchCancelled&) {
+            // SIGINT/SIGTERM stopped rank 0's share: the batch is abandoned. The MPI thread
+            // stops polling and keeps the batch's buffers (the shares may still arrive); the
+            // other ranks go on to the stop message.
+            lock.lock();
+            st->give_up = true;
+            st->changed.notify_all();
+            throw;
+        }
         own_end = now_s();
         own = own_end - own_start;
         lock.lock();

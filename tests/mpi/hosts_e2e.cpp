@@ -35,12 +35,28 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+constexpr int kSigkillGraceS = 3;
+// A job ends this long after a rank or a daemon is lost at most: measured here, about three
+// graces and 1-2 s (mpirun notices the loss; its daemons send SIGCONT, SIGTERM and SIGKILL a
+// grace apart and wait a grace more), plus a margin for the loaded machine.
+constexpr double kJobEndBoundS = 3 * kSigkillGraceS + 8.0;
+
 // The launcher hosts.sh wrote: mpirun on node-a with the hostfile, the rsh agent and TCP only.
 std::vector<std::string> across(int ranks, const std::string& program,
                                 const std::vector<std::string>& args) {
     std::vector<std::string> a = {"-np", std::to_string(ranks), "--bind-to", "none",
                                   e2e::bin(program)};
     a.insert(a.end(), args.begin(), args.end());
+    return a;
+}
+
+// The failure tests give rank 0 three seconds between mpirun's SIGTERM and its SIGKILL instead
+// of OpenMPI's one (odls_base_sigkill_timeout, README "When a rank or a host is lost"): on this
+// loaded 2-core test machine one second is sometimes too little to write the report.
+std::vector<std::string> across_with_grace(int ranks, const std::string& program,
+                                           const std::vector<std::string>& args) {
+    auto a = across(ranks, program, args);
+    a.insert(a.begin(), {"--mca", "odls_base_sigkill_timeout", std::to_string(kSigkillGraceS)});
     return a;
 }
 
@@ -310,10 +326,10 @@ TEST(HostFailure, KilledRemoteRankEndsTheTunerWithRankZerosLine) {
     REQUIRE_HOSTS();
     const std::string dir = e2e::temp_dir();
     // 200 000 evaluations: minutes on one host, so the run is always mid-way at the kill.
-    auto job = e2e::start(
-        env("TUNER_HOSTS_MPIRUN"),
-        across(2, "tuner",
-               robust_pso({"--iterations", "6667", "--json", "--history", dir + "/h.csv"})));
+    auto job = e2e::start(env("TUNER_HOSTS_MPIRUN"),
+                          across_with_grace(2, "tuner",
+                                            robust_pso({"--iterations", "6667", "--json",
+                                                        "--history", dir + "/h.csv"})));
     const int victim = process_on("node-b", "tuner");
     ASSERT_TRUE(victim > 0 && well_into_the_run("tuner", victim, 0.3)) << "the run never got going";
     const auto t0 = std::chrono::steady_clock::now();
@@ -322,7 +338,7 @@ TEST(HostFailure, KilledRemoteRankEndsTheTunerWithRankZerosLine) {
     const double s = seconds_since(t0);
     ASSERT_FALSE(r.timed_out) << r.err;
     EXPECT_NE(r.exit_code, 0) << r.err;
-    EXPECT_LT(s, e2e::scaled_timeout(10)) << "the job took " << s << " s to end";
+    EXPECT_LT(s, e2e::scaled_timeout(kJobEndBoundS)) << "the job took " << s << " s to end";
     const auto lost = lines_starting(r.err, "tuner: failure: MPI: lost rank 1 on node-b (");
     EXPECT_EQ(lost.size(), 1u) << r.err;
     std::printf("[ info ] ended %.2f s after the kill; rank 0 said: %s\n", s,
@@ -351,7 +367,8 @@ TEST(HostFailure, KilledRemoteDaemonEndsTheTunerWithRankZerosLine) {
     const std::string dir = e2e::temp_dir();
     auto job = e2e::start(
         env("TUNER_HOSTS_MPIRUN"),
-        across(3, "tuner", robust_pso({"--iterations", "6667", "--history", dir + "/h.csv"})));
+        across_with_grace(3, "tuner",
+                          robust_pso({"--iterations", "6667", "--history", dir + "/h.csv"})));
     const int rank = process_on("node-c", "tuner");
     ASSERT_TRUE(rank > 0 && well_into_the_run("tuner", rank, 0.3)) << "the run never got going";
     const auto daemons = processes_on("node-c", "orted");
@@ -362,7 +379,7 @@ TEST(HostFailure, KilledRemoteDaemonEndsTheTunerWithRankZerosLine) {
     const double s = seconds_since(t0);
     ASSERT_FALSE(r.timed_out) << r.err;
     EXPECT_NE(r.exit_code, 0) << r.err;
-    EXPECT_LT(s, e2e::scaled_timeout(10)) << "the job took " << s << " s to end";
+    EXPECT_LT(s, e2e::scaled_timeout(kJobEndBoundS)) << "the job took " << s << " s to end";
     const auto lost = lines_starting(r.err, "tuner: failure: MPI: lost rank 2 on node-c (");
     EXPECT_EQ(lost.size(), 1u) << r.err;
     std::printf("[ info ] ended %.2f s after the kill; rank 0 said: %s\n", s,
@@ -382,9 +399,9 @@ TEST(HostFailure, CompareWithALostRankWritesTheRunsItHasMarked) {
         R"({"name": "lost", "problems": [{"controller": "stsmc", "scenario": ")" +
             e2e::source_path("data/scenarios/hardware-robust.json") +
             R"("}], "algorithms": ["pso:clerc", "nlopt:LN_SBPLX"], "seeds": 6, "max_evals": 1000})");
-    auto job =
-        e2e::start(env("TUNER_HOSTS_MPIRUN"),
-                   across(3, "compare",
+    auto job = e2e::start(
+        env("TUNER_HOSTS_MPIRUN"),
+        across_with_grace(3, "compare",
                           {"--suite", suite, "--out", dir + "/many", "--quiet", "--threads", "1"}));
     // Kill node-b's rank once it has done one or two runs' work (some sent, some not).
     const int victim = process_on("node-b", "compare");
@@ -396,7 +413,7 @@ TEST(HostFailure, CompareWithALostRankWritesTheRunsItHasMarked) {
     const double s = seconds_since(t0);
     ASSERT_FALSE(r.timed_out) << r.err;
     EXPECT_NE(r.exit_code, 0) << r.err;
-    EXPECT_LT(s, e2e::scaled_timeout(10)) << "the job took " << s << " s to end";
+    EXPECT_LT(s, e2e::scaled_timeout(kJobEndBoundS)) << "the job took " << s << " s to end";
     // Rank 0 names node-b's rank first; another rank too if nothing more could arrive from it
     // (OpenMPI can block rank 0's MPI thread on the lost peer).
     const auto lost = lines_starting(r.err, "compare: failure: MPI: lost rank 1 on node-b (");
