@@ -4,7 +4,8 @@
 T(N, L) = W/N + 2 (L + L0) + (N - 1) o   for N >= 2 ranks (W for one rank), where W is one rank's
 time for the whole batch (measured, N = 1), L the emulated one-way latency, L0 the transport's
 own one-way latency and o rank 0's cost per extra rank. L0 and o come from the one-step batches
-at L = 0 only (N = 2 and the largest N); every other point is a prediction. Writes model.csv
+at L = 0 only (N = 2 and the largest N; N = 2 alone if that fit goes negative, as on a loaded
+machine); every other point is a prediction. Writes model.csv
 (mode,latency_us,ranks,model_us) and prints the parameters and each point's error.
 """
 import csv
@@ -25,6 +26,14 @@ d2 = t[("one_step", 2, 0.0)] - w["one_step"] / 2
 dm = t[("one_step", big, 0.0)] - w["one_step"] / big
 o = (dm - d2) / (big - 2)
 l0 = (d2 - o) / 2
+# On a loaded machine the fit can come out negative, which no link has: a negative term is set
+# to zero and the other taken from the N = 2 point alone (2 L0 + o = d2), and that is said.
+if o < 0 or l0 < 0:
+    print(f"fit gave L0 = {l0:.1f} us, o = {o:.1f} us: the negative one set to 0 (noise)")
+    if o < 0:
+        o, l0 = 0.0, d2 / 2
+    else:
+        l0, o = 0.0, d2
 print(f"W = {w['full']:.1f} us (full batch, 1 rank), {w['one_step']:.1f} us (one-step)")
 print(f"L0 = {l0:.1f} us one way, o = {o:.1f} us per extra rank (from one-step, L = 0)")
 

@@ -47,8 +47,14 @@ done
 SWEEP
 chmod +x "$sweep"
 hosts=$(( max_ranks < 2 ? 2 : max_ranks ))
+load_before="$(cut -d' ' -f1 /proc/loadavg)"
 bash "$root/tests/mpi/hosts.sh" --hosts "$hosts" --deadline 3000 -- "$sweep" | tee "$here/measured.csv"
+load_after="$(cut -d' ' -f1 /proc/loadavg)"
+# The conditions go into the figure's title: on a loaded machine the points mostly measure how
+# late the sleeping ranks are woken.
+cond="$(nproc) cores, load average $load_before at the start and $load_after at the end"
+echo "conditions: $cond" | tee "$here/conditions.txt"
 python3 "$here/model.py"
 if command -v gnuplot >/dev/null; then
-  (cd "$here" && gnuplot plot.gp) && echo "figure: $here/mpi-latency.png"
+  (cd "$here" && gnuplot -e "cond='$cond'" plot.gp) && echo "figure: $here/mpi-latency.png"
 fi
