@@ -8,6 +8,7 @@ add_subdirectory(suite)      # comparison suites, their statistics and reports (
 add_subdirectory(reproduce)  # tuner reproduce: the paper's tables and figures
 add_subdirectory(mpi)        # spreading batches and suite runs over MPI ranks (or one process)
 add_subdirectory(service)    # tuner serve / submit / status / fetch, the job store, the dashboard
+add_subdirectory(check)      # tuner check: per-plant breakdown, Monte Carlo over the plant
 add_subdirectory(cli)        # the option sets of simulate, tuner and compare
 add_subdirectory(export)     # tuner export / --export-c: a tuned controller as C99 for the rig
 
@@ -16,7 +17,7 @@ target_link_libraries(simulate PRIVATE tuner_cli_simulate tuner_plot)
 
 add_executable(tuner tuner.cpp)
 target_link_libraries(tuner PRIVATE tuner_cli_tuner tuner_mpi tuner_service tuner_reproduce
-                      tuner_export)
+                      tuner_export tuner_check)
 
 add_executable(compare compare.cpp)
 target_link_libraries(compare PRIVATE tuner_cli_compare tuner_mpi tuner_suite)

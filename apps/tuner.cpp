@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "apps/check/check_cli.hpp"
 #include "apps/cli/tuner_options.hpp"
 #include "apps/common/app_common.hpp"
 #include "apps/export/c_export.hpp"
@@ -161,6 +162,9 @@ int main(int argc, char** argv) {
     const auto service = serve::add_service_commands(app);
     // `tuner export`: a controller with its gains as C for the rig (apps/export/).
     const auto export_command = exporter::add_export_command(app);
+    // `tuner check`: a gain vector on every plant variant and a Monte Carlo (apps/check).
+    check::CheckOptions check_options;
+    check::add_check_command(app, check_options);
 
     // Under mpirun (MPI build): rank 0 tunes, the others evaluate their share of every batch.
     const mpi::World world = mpi::init(&argc, &argv);
@@ -184,6 +188,10 @@ int main(int argc, char** argv) {
         }
         if (const auto rc = serve::run_service_command(*service)) return *rc;
         if (const auto rc = exporter::run_export_command(*export_command)) return *rc;
+        if (check_options.command->parsed()) {
+            install_cancel_handlers();
+            return signal_exit_code(check::run_check_command(check_options, cancel_flag()));
+        }
         if (reproduce->parsed()) {
             install_cancel_handlers();
             return signal_exit_code(run_reproduce(repro, cancel_flag()));

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 
+#include "apps/check/robustness.hpp"
 #include "core/batch_rollout.hpp"
 #include "core/cost_engine.hpp"
 #include "core/simulator.hpp"
@@ -99,6 +100,25 @@ void BM_BatchHardwareRobust(benchmark::State& state) {
     }
     state.SetItemsProcessed(state.iterations() * 30);  // gain vectors per second
     state.counters["threads"] = threads;
+}
+
+// `tuner check`'s Monte Carlo (issue 15: well under a second on 2 cores): the nominal plant, the
+// eight corners and 256 seeded plant samples of hardware-robust for the paper's STSMC gains, on
+// the cost engine with every metric summed; Arg: threads.
+void BM_CheckHardwareRobust(benchmark::State& state) {
+    check::CheckRequest req;
+    req.scenario = scenario_named("hardware-robust", SimulationMode::zoh);
+    req.controller = controller_kind("stsmc");
+    req.gains = controller_info(req.controller).paper_gains;
+    req.samples = 256;
+    req.spread = check::default_spread(req.scenario);
+    req.threads = static_cast<int>(state.range(0));
+    for (auto _ : state) {
+        const auto report = check::run_check(req);
+        benchmark::DoNotOptimize(report.monte_carlo.cost);
+    }
+    state.SetItemsProcessed(state.iterations() * 256);  // Monte Carlo samples per second
+    state.counters["threads"] = static_cast<double>(req.threads);
 }
 
 // What `tuner --algo pso --controller stsmc` spends on tuning: the paper preset's 3000
@@ -197,6 +217,7 @@ int register_rollout_benchmarks() {
 [[maybe_unused]] const int kRegistered = register_rollout_benchmarks();
 
 BENCHMARK(BM_BatchHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CheckHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoPaperNominal)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoOverheadPerIteration)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_EngineBatch30)->Arg(10)->Arg(5000)->Unit(benchmark::kMicrosecond);

@@ -107,6 +107,48 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
     return per_plant;
 }
 
+std::vector<RolloutResult> CostEngine::rollout_plants(std::span<const double> gains,
+                                                      std::span<const PlantParams> plants,
+                                                      MetricMask wanted) {
+    if (gains.size() != dimension_)
+        throw std::invalid_argument(
+            fmt::format("CostEngine: {} gains for a law of {}", gains.size(), dimension_));
+    std::vector<RolloutResult> results(plants.size());
+    if (!all_finite(gains)) {
+        for (auto& r : results) r.diverged = true;
+        return results;
+    }
+    std::vector<RolloutJob> jobs;
+    jobs.reserve(plants.size());
+    for (const auto& p : plants) jobs.push_back({gains, &p});
+    const std::size_t width = static_cast<std::size_t>(batch_width(simd_target_));
+    const auto run_group = [&](std::size_t group) {
+        const std::size_t first = group * width;
+        const std::size_t n = std::min(width, jobs.size() - first);
+        if (n > 1)
+            rollout_batch(scenario_, controller_, std::span(jobs).subspan(first, n),
+                          std::span(results).subspan(first, n), simd_target_, wanted);
+        else
+            results[first] = rollout(scenario_, controller_, gains, *jobs[first].plant);
+    };
+    const std::size_t groups = (jobs.size() + width - 1) / width;
+    std::atomic<bool> cancelled{false};
+    arena_->execute([&] {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups, 1),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+                              for (std::size_t g = range.begin(); g != range.end(); ++g) {
+                                  if (cancel_ && cancel_->load(std::memory_order_relaxed)) {
+                                      cancelled.store(true, std::memory_order_relaxed);
+                                      return;
+                                  }
+                                  run_group(g);
+                              }
+                          });
+    });
+    if (cancelled.load()) throw BatchCancelled();
+    return results;
+}
+
 std::vector<std::optional<double>> CostEngine::finish_batch(
     std::span<const std::optional<double>> per_plant, std::size_t count) {
     const std::size_t variants = plants_.size();

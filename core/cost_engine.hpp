@@ -46,6 +46,15 @@ class CostEngine {
     void evaluate(std::span<const double> gains, std::span<double> costs);
     double evaluate_one(std::span<const double> gains);
 
+    // One gain vector rolled out on each of `plants` (the simulated plants; the law keeps the
+    // scenario's nominal plant, as for plant variants), batch_width at a time on all cores,
+    // summing the `wanted` metrics. results[i] has the bits of rollout(scenario(), controller(),
+    // gains, plants[i]) for any thread count (tuner check's per-plant breakdown and Monte Carlo).
+    // Not counted in evaluations(); stops with BatchCancelled like a batch.
+    std::vector<RolloutResult> rollout_plants(std::span<const double> gains,
+                                              std::span<const PlantParams> plants,
+                                              MetricMask wanted = kEveryMetric);
+
     // The raw scenario cost (nullopt when diverged), without the penalty.
     std::vector<std::optional<double>> evaluate_raw(std::span<const double> gains,
                                                     std::size_t count);
