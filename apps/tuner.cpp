@@ -132,16 +132,7 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
         s += fmt::format("best cost   {:.10g}\n", *out.best.cost);
     s += fmt::format("evaluations {}, wall time {:.3f} s, stopped: {}\n", r.evaluations,
                      r.wall_time_s, opt::stop_reason_name(r.stop_reason));
-    if (out.sensitivity) {
-        s += fmt::format("sensitivity cost moves by {:.2e} (relative) under 1e-9 gain nudges",
-                         out.sensitivity->gain_nudge_rel);
-        s += out.sensitivity->half_dt_rel
-                 ? fmt::format(", by {:.2e} at dt/2\n", *out.sensitivity->half_dt_rel)
-                 : std::string(", diverges at dt/2\n");
-        if (out.sensitivity->gain_nudge_rel > 1e-6)
-            s += "            (on a rounding-sensitive ridge: docs/model.md §9.3; the optimum is "
-                 "fragile)\n";
-    }
+    if (out.sensitivity) s += sensitivity_text(*out.sensitivity);
     if (history) s += fmt::format("history     {}\n", *history);
     if (out.best.metrics)
         s += "metrics of the best gains (nominal plant)\n" + metrics_table(*out.best.metrics);

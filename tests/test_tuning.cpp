@@ -1,6 +1,8 @@
 // Tuning end to end through the library: the real cost engine under the optimisers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "apps/common/app_common.hpp"
@@ -178,4 +180,55 @@ TEST(Tuning, BoundsWithAnInfiniteWidthAreRefused) {
                  UsageError);
     EXPECT_NO_THROW(
         apply_bounds_flag("--bounds", "c=-1e307:1e307", controller_kind("stsmc"), lo, hi));
+}
+
+// docs/optimisation.md §8: a perturbation of size 0 leaves every gain as it is, so its cost is
+// the nominal cost bit for bit (against the serial evaluate_scenario, not the engine); at 1e-3
+// every direction is one of the 2^3 sign patterns g_i·(1 ± 1e-3), each evaluated here directly,
+// so the worst change is one of theirs and the median lies between their extremes.
+TEST(Tuning, FragilityOfSizeZeroIsTheNominalCostAndEachDirectionIsASignPattern) {
+    const Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json");
+    const auto kind = controller_kind("stsmc");
+    const auto gains = controller_info(kind).paper_gains;
+    const auto base = evaluate_scenario(s, kind, gains).cost;
+    ASSERT_TRUE(base.has_value());
+    CostEngine engine(s, kind, 2);
+    const double sizes[] = {0.0, 1e-3};
+    const auto curve = fragility_curve(engine, gains, *base, sizes, 7);
+    ASSERT_EQ(curve.size(), 2u);
+    ASSERT_TRUE(curve[0].worst_rel && curve[0].median_rel);
+    EXPECT_EQ(*curve[0].worst_rel, 0.0);
+    EXPECT_EQ(*curve[0].median_rel, 0.0);
+    EXPECT_EQ(curve[0].diverged, 0);
+    std::vector<double> rel;
+    for (int pattern = 0; pattern < 8; ++pattern) {
+        auto g = gains;
+        for (int i = 0; i < 3; ++i) g[i] = g[i] * (1 + 1e-3 * ((pattern >> i & 1) ? 1.0 : -1.0));
+        const auto c = evaluate_scenario(s, kind, g).cost;
+        ASSERT_TRUE(c.has_value());
+        rel.push_back(std::abs(*c - *base) / std::abs(*base));
+    }
+    ASSERT_TRUE(curve[1].worst_rel && curve[1].median_rel);
+    EXPECT_NE(std::find(rel.begin(), rel.end(), *curve[1].worst_rel), rel.end());
+    EXPECT_GE(*curve[1].median_rel, *std::min_element(rel.begin(), rel.end()));
+    EXPECT_LE(*curve[1].median_rel, *curve[1].worst_rel);
+}
+
+// The verdict reads the worst change at 1e-3 and the change at dt/2 against the threshold: a
+// threshold of 0 makes any change fragile, an infinite one nothing.
+TEST(Tuning, TheFragilityVerdictComparesAgainstTheThreshold) {
+    const Scenario s =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
+    const auto kind = controller_kind("stsmc");
+    const auto gains = controller_info(kind).paper_gains;
+    const auto strict = cost_sensitivity(s, kind, gains, nullptr, 1, 1, 0.0);
+    const auto lax = cost_sensitivity(s, kind, gains, nullptr, 1, 1, HUGE_VAL);
+    ASSERT_TRUE(strict && lax);
+    EXPECT_TRUE(strict->fragile);
+    EXPECT_EQ(strict->verdict.rfind("FRAGILE", 0), 0u) << strict->verdict;
+    EXPECT_FALSE(lax->fragile);
+    EXPECT_EQ(lax->verdict.rfind("robust", 0), 0u) << lax->verdict;
+    ASSERT_EQ(strict->fragility.size(), std::size(kFragilitySizes));
+    EXPECT_TRUE(strict->double_dt_possible);  // N = 5000 (paper-nominal: 5 s at 1 ms)
 }

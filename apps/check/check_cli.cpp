@@ -166,6 +166,7 @@ std::string text_report(const CheckRequest& req, const CheckReport& rep, const C
         out += fmt::format("replay      simulate --controller {} --gains {} --scenario {}\n",
                            o.controller, gains_text(req.gains), replay);
     }
+    out += "\n" + app::sensitivity_text(rep.sensitivity);
     return out;
 }
 
@@ -204,6 +205,7 @@ Json json_report(const CheckRequest& req, const CheckReport& rep, const CheckOpt
         m["worst"] = nullptr;
     }
     j["monte_carlo"] = m;
+    j["sensitivity"] = app::sensitivity_json(rep.sensitivity);
     return j;
 }
 

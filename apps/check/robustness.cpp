@@ -178,6 +178,10 @@ CheckReport run_check(const CheckRequest& request, const std::atomic<bool>* canc
         mc.metrics.emplace_back(m, quantiles(std::move(values)));
     }
     mc.worst = worst_run(mc.runs);
+    auto sensitivity = app::cost_sensitivity(request.scenario, request.controller, request.gains,
+                                             cancel, request.seed, request.threads);
+    if (!sensitivity) throw BatchCancelled();
+    report.sensitivity = std::move(*sensitivity);
     return report;
 }
 

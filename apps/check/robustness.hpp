@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/tuning/tuning.hpp"
 #include "core/cost_engine.hpp"
 #include "core/simulator.hpp"
 
@@ -70,6 +71,9 @@ struct CheckReport {
     std::vector<PlantRun> variants;       // empty when the scenario has none
     std::optional<std::size_t> worst_variant;
     MonteCarlo monte_carlo;
+    // Fragility of the gains and the dt/2, 2·dt costs (docs/optimisation.md §8); seeded by the
+    // request's seed.
+    app::Sensitivity sensitivity;
 };
 
 struct CheckRequest {

@@ -8,6 +8,7 @@
 #include "apps/common/app_common.hpp"
 #include "apps/common/job_fields.hpp"
 #include "core/errors.hpp"
+#include "optimizers/rng.hpp"
 
 namespace pendulum::app {
 
@@ -189,33 +190,182 @@ opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower,
     return p;
 }
 
+std::vector<FragilityPoint> fragility_curve(CostEngine& engine, const std::vector<double>& gains,
+                                            double base, std::span<const double> sizes,
+                                            std::uint64_t seed) {
+    const std::size_t n = gains.size();
+    opt::Rng rng(seed);
+    std::vector<double> signs(kFragilityDirections * n);
+    for (double& x : signs) x = rng.uniform() < 0.5 ? -1.0 : 1.0;
+    std::vector<double> batch;
+    batch.reserve(sizes.size() * signs.size());
+    for (double size : sizes)
+        for (std::size_t k = 0; k < signs.size(); ++k)
+            batch.push_back(gains[k % n] * (1 + size * signs[k]));
+    const auto costs = engine.evaluate_raw(batch, sizes.size() * kFragilityDirections);
+    std::vector<FragilityPoint> out;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+        FragilityPoint p;
+        p.size = sizes[i];
+        std::vector<double> rel;
+        for (int d = 0; d < kFragilityDirections; ++d) {
+            const auto& c = costs[i * kFragilityDirections + static_cast<std::size_t>(d)];
+            if (!c || !std::isfinite(*c)) {
+                ++p.diverged;
+                rel.push_back(HUGE_VAL);
+            } else {
+                rel.push_back(std::abs(*c - base) / std::max(std::abs(base), 1e-300));
+            }
+        }
+        std::sort(rel.begin(), rel.end());
+        const std::size_t mid = rel.size() / 2;  // an even count: the mean of the middle two
+        const double median = (rel[mid - 1] + rel[mid]) / 2;
+        if (std::isfinite(median)) p.median_rel = median;
+        if (std::isfinite(rel.back())) p.worst_rel = rel.back();
+        out.push_back(p);
+    }
+    return out;
+}
+
+namespace {
+
+// The scenario with dt scaled by `factor` (1/2 or 2) and N by its inverse; a sensor delay keeps
+// its time (d·dt seconds). nullopt when N (or the delay) does not divide, or the delay would
+// pass the sensor's limit.
+std::optional<Scenario> with_dt_scaled(const Scenario& scenario, int num, int den) {
+    Scenario s = scenario;
+    if ((scenario.steps * den) % num != 0 || (scenario.sensor.delay * den) % num != 0)
+        return std::nullopt;
+    if (scenario.sensor.delay * den / num > kMaxSensorDelay ||
+        scenario.steps * den / num + 1 > kMaxSamples)
+        return std::nullopt;
+    s.dt = scenario.dt * num / den;
+    s.steps = scenario.steps * den / num;
+    s.sensor.delay = scenario.sensor.delay * den / num;
+    return s;
+}
+
+std::string percent(std::optional<double> rel) {
+    return rel ? fmt::format("{:.3g} %", 100 * *rel) : std::string("diverges");
+}
+
+}  // namespace
+
 std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, ControllerKind controller,
                                             const std::vector<double>& gains,
-                                            const std::atomic<bool>* cancel) {
+                                            const std::atomic<bool>* cancel, std::uint64_t seed,
+                                            int threads, double threshold) {
     auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
     Sensitivity s;
+    s.threshold = threshold;
     if (cancelled()) return std::nullopt;
-    const auto base = evaluate_scenario(scenario, controller, gains).cost;
-    if (!base) return s;
-    auto rel = [&](std::optional<double> c) {
-        return c ? std::abs(*c - *base) / std::max(std::abs(*base), 1e-300) : HUGE_VAL;
-    };
-    for (std::size_t i = 0; i < gains.size(); ++i) {
-        for (double factor : {1 + 1e-9, 1 - 1e-9}) {
-            if (cancelled()) return std::nullopt;
-            auto g = gains;
-            g[i] = g[i] == 0 ? 1e-12 : g[i] * factor;
-            s.gain_nudge_rel =
-                std::max(s.gain_nudge_rel, rel(evaluate_scenario(scenario, controller, g).cost));
-        }
+    try {
+        CostEngine engine(scenario, controller, threads);
+        engine.set_cancel(cancel);
+        const auto base = engine.evaluate_raw(gains, 1)[0];
+        if (!base) return s;
+        auto rel = [&](std::optional<double> c) {
+            return c ? std::abs(*c - *base) / std::max(std::abs(*base), 1e-300) : HUGE_VAL;
+        };
+        // ±1e-9 nudges of each gain, one batch.
+        std::vector<double> nudged;
+        for (std::size_t i = 0; i < gains.size(); ++i)
+            for (double factor : {1 + 1e-9, 1 - 1e-9}) {
+                auto g = gains;
+                g[i] = g[i] == 0 ? 1e-12 : g[i] * factor;
+                nudged.insert(nudged.end(), g.begin(), g.end());
+            }
+        for (const auto& c : engine.evaluate_raw(nudged, 2 * gains.size()))
+            s.gain_nudge_rel = std::max(s.gain_nudge_rel, rel(c));
+        s.fragility = fragility_curve(engine, gains, *base, kFragilitySizes, seed);
+        const auto at_dt = [&](int num, int den) -> std::optional<double> {
+            const auto scaled = with_dt_scaled(scenario, num, den);
+            if (!scaled) return std::nullopt;
+            CostEngine other(*scaled, controller, threads);
+            other.set_cancel(cancel);
+            const double r = rel(other.evaluate_raw(gains, 1)[0]);
+            return std::isfinite(r) ? std::optional<double>(r) : std::nullopt;
+        };
+        s.half_dt_rel = at_dt(1, 2);
+        s.double_dt_possible = with_dt_scaled(scenario, 2, 1).has_value();
+        s.double_dt_rel = at_dt(2, 1);
+    } catch (const BatchCancelled&) {
+        return std::nullopt;
     }
-    if (cancelled()) return std::nullopt;
-    Scenario half = scenario;
-    half.dt = scenario.dt / 2;
-    half.steps = scenario.steps * 2;
-    const double r = rel(evaluate_scenario(half, controller, gains).cost);
-    if (std::isfinite(r)) s.half_dt_rel = r;
+    const FragilityPoint* at_1e3 = nullptr;
+    for (const auto& p : s.fragility)
+        if (p.size == 1e-3) at_1e3 = &p;
+    const bool gains_fragile = at_1e3 && !(at_1e3->worst_rel && *at_1e3->worst_rel <= threshold);
+    const bool dt_fragile = !(s.half_dt_rel && *s.half_dt_rel <= threshold);
+    s.fragile = gains_fragile || dt_fragile;
+    const std::string worst = at_1e3 ? percent(at_1e3->worst_rel) : std::string("?");
+    if (s.fragile)
+        s.verdict = fmt::format(
+            "FRAGILE: the cost moves by {} under 1e-3 gain perturbations (worst of {}) and by {} "
+            "at "
+            "dt/2; more than {:g} % {} (docs/optimisation.md §8)",
+            worst, kFragilityDirections, percent(s.half_dt_rel), 100 * threshold,
+            gains_fragile && dt_fragile ? "in both"
+            : gains_fragile             ? "for the gains: the optimum sits on a cusp"
+                                        : "at dt/2: the result depends on the sampling");
+    else
+        s.verdict = fmt::format(
+            "robust: the cost moves by at most {} under 1e-3 gain perturbations and by {} at "
+            "dt/2 (threshold {:g} %)",
+            worst, percent(s.half_dt_rel), 100 * threshold);
     return s;
+}
+
+std::string sensitivity_text(const Sensitivity& s) {
+    std::string out = fmt::format(
+        "sensitivity cost moves by {:.2e} (relative) under 1e-9 gain nudges", s.gain_nudge_rel);
+    out += s.half_dt_rel ? fmt::format(", by {:.2e} at dt/2", *s.half_dt_rel)
+                         : std::string(", diverges at dt/2");
+    if (!s.double_dt_possible)
+        out += ", 2*dt not defined (N odd)\n";
+    else
+        out += s.double_dt_rel ? fmt::format(", by {:.2e} at 2*dt\n", *s.double_dt_rel)
+                               : std::string(", diverges at 2*dt\n");
+    if (s.gain_nudge_rel > 1e-6)
+        out +=
+            "            (on a rounding-sensitive ridge: docs/model.md §9.3; the optimum is "
+            "fragile)\n";
+    if (!s.fragility.empty()) {
+        out += fmt::format(
+            "fragility   |dcost|/cost under gain perturbations ({} seeded sign "
+            "directions)\n",
+            kFragilityDirections);
+        out += "            size    ";
+        for (const auto& p : s.fragility) out += fmt::format(" {:>9.0e}", p.size);
+        out += "\n            median  ";
+        const auto cell = [](const std::optional<double>& x) {
+            return x ? fmt::format(" {:>9.2e}", *x) : fmt::format(" {:>9}", "diverged");
+        };
+        for (const auto& p : s.fragility) out += cell(p.median_rel);
+        out += "\n            worst   ";
+        for (const auto& p : s.fragility) out += cell(p.worst_rel);
+        out += "\n";
+    }
+    if (!s.verdict.empty()) out += fmt::format("verdict     {}\n", s.verdict);
+    return out;
+}
+
+nlohmann::ordered_json sensitivity_json(const Sensitivity& s) {
+    nlohmann::ordered_json j;
+    j["gain_nudge_rel"] = s.gain_nudge_rel;
+    j["half_dt_rel"] = optional_number(s.half_dt_rel);
+    j["double_dt_rel"] = optional_number(s.double_dt_rel);
+    nlohmann::ordered_json f = nlohmann::ordered_json::array();
+    for (const auto& p : s.fragility)
+        f.push_back({{"size", p.size},
+                     {"median_rel", optional_number(p.median_rel)},
+                     {"worst_rel", optional_number(p.worst_rel)},
+                     {"diverged", p.diverged}});
+    j["fragility"] = f;
+    j["threshold"] = s.threshold;
+    j["fragile"] = s.fragile;
+    j["verdict"] = s.verdict;
+    return j;
 }
 
 TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer,
@@ -243,7 +393,8 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
         out.best = evaluate_scenario(request.scenario, request.controller, out.result.best_x);
         if (with_sensitivity && out.best.cost && !cancelled())
             out.sensitivity =
-                cost_sensitivity(request.scenario, request.controller, out.result.best_x, cancel);
+                cost_sensitivity(request.scenario, request.controller, out.result.best_x, cancel,
+                                 request.seed, request.threads);
     }
     return out;
 }
@@ -324,8 +475,7 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
     j["metrics"] = outcome.best.metrics ? metrics_json(*outcome.best.metrics)
                                         : nlohmann::ordered_json(nullptr);
     if (outcome.sensitivity) {
-        j["sensitivity"] = {{"gain_nudge_rel", outcome.sensitivity->gain_nudge_rel},
-                            {"half_dt_rel", optional_number(outcome.sensitivity->half_dt_rel)}};
+        j["sensitivity"] = sensitivity_json(*outcome.sensitivity);
     } else {
         j["sensitivity"] = nullptr;
     }

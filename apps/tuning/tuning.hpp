@@ -27,10 +27,36 @@ struct TuneRequest {
     std::vector<double> lower, upper;  // empty: the controller's default box
 };
 
+// The cost under seeded random relative perturbations of one size (docs/optimisation.md §8).
+struct FragilityPoint {
+    double size = 0;                   // every gain g becomes g·(1 ± size), signs drawn at random
+    std::optional<double> median_rel;  // of |Δcost|/|cost| over the directions; null: diverged
+    std::optional<double> worst_rel;   // null when a direction diverged
+    int diverged = 0;                  // directions whose perturbed gains diverge
+};
+
 struct Sensitivity {
     double gain_nudge_rel = 0;  // max |Δcost|/cost over ±1e-9 relative nudges of each gain
-    std::optional<double> half_dt_rel;  // |cost(dt/2) − cost|/cost; null if dt/2 diverges
+    std::optional<double> half_dt_rel;      // |cost(dt/2) − cost|/cost; null if dt/2 diverges
+    std::optional<double> double_dt_rel;    // at 2·dt; null if it diverges or N is odd
+    bool double_dt_possible = false;        // N even (and a sensor delay even): 2·dt is defined
+    std::vector<FragilityPoint> fragility;  // kFragilitySizes, in order
+    double threshold = 0.05;
+    bool fragile = false;  // worst at 1e-3, or dt/2, moves the cost by more than threshold
+    std::string verdict;   // one line saying so
 };
+
+inline constexpr double kFragilitySizes[] = {1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1};
+inline constexpr int kFragilityDirections = 8;
+inline constexpr double kFragilityThreshold = 0.05;
+
+// The fragility curve of `gains` on `engine`: for each size, kFragilityDirections sign vectors
+// s ∈ {−1, +1}^n (drawn once from opt::Rng(seed), the same for every size), the costs of the
+// gains g_i·(1 + size·s_i) as one batch, and their relative change from `base`. Throws
+// BatchCancelled.
+std::vector<FragilityPoint> fragility_curve(CostEngine& engine, const std::vector<double>& gains,
+                                            double base, std::span<const double> sizes,
+                                            std::uint64_t seed);
 
 struct TuneOutcome {
     opt::Result result;
@@ -95,11 +121,20 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
                        const std::atomic<bool>* cancel = nullptr, bool with_sensitivity = true,
                        const TuningHooks& hooks = {});
 
-// docs/optimisation.md §8: how fragile the optimum is (gain nudges of 1e-9 relative, and dt/2).
+// docs/optimisation.md §8: how fragile the optimum is (gain nudges of 1e-9 relative, random
+// perturbations of 1e-6 … 1e-1, dt/2 and 2·dt).
 // nullopt when *cancel became true before it was done (checked between simulations).
+// Also the fragility curve (seeded by `seed`), the cost at 2·dt and the verdict against
+// `threshold`; the rollouts run on a cost engine of `threads` threads.
 std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, ControllerKind controller,
                                             const std::vector<double>& gains,
-                                            const std::atomic<bool>* cancel = nullptr);
+                                            const std::atomic<bool>* cancel = nullptr,
+                                            std::uint64_t seed = 1, int threads = 0,
+                                            double threshold = kFragilityThreshold);
+
+// The text lines `tuner` and `tuner check` print for a sensitivity (each starts with its label).
+std::string sensitivity_text(const Sensitivity& s);
+nlohmann::ordered_json sensitivity_json(const Sensitivity& s);
 
 // The box a request tunes in: its own, or the controller's default when it names none.
 struct TuningBox {
