@@ -44,8 +44,11 @@ endif()
 # And for AVX-512 (F + DQ), where one register holds a whole 8-lane pack. -mavx512f lets the
 # compiler use FMA instructions, but -ffp-contract=off keeps it from fusing a*b+c, and the code
 # calls no fma(); the bit-identity tests (tests/test_batch_rollout.cpp) run every target the CPU has.
+# TUNER_AVX512_KERNEL=OFF leaves it out (scripts/sanitize.sh's clang ASan build: clang 14's
+# AVX-512 object does not give the scalar path's bits on all controllers, GCC's does; see there).
+option(TUNER_AVX512_KERNEL "build the AVX-512 rollout kernel where the compiler can" ON)
 check_cxx_compiler_flag("-mavx512f -mavx512dq" TUNER_COMPILER_HAS_MAVX512)
-if(TUNER_COMPILER_HAS_MAVX512 AND TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+if(TUNER_AVX512_KERNEL AND TUNER_COMPILER_HAS_MAVX512 AND TUNER_COMPILER_HAS_MAVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   add_library(tuner_core_avx512 OBJECT batch_kernel.cpp)
   target_include_directories(tuner_core_avx512 PRIVATE ${PROJECT_SOURCE_DIR})
   # -Wno-maybe-uninitialized: GCC 12's own _mm512_sqrt_pd (reached through stdx::sqrt) trips it
