@@ -36,6 +36,27 @@ bool all_finite(std::span<const double> g) {
     return std::all_of(g.begin(), g.end(), [](double x) { return std::isfinite(x); });
 }
 
+// Runs run_group(0 .. groups-1) on the arena's threads, one group per task; a set cancel flag
+// stops the groups not yet started and ends the call with BatchCancelled.
+template <class RunGroup>
+void run_groups(tbb::task_arena& arena, const std::atomic<bool>* cancel, std::size_t groups,
+                const RunGroup& run_group) {
+    std::atomic<bool> cancelled{false};
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups, 1),
+                          [&](const tbb::blocked_range<std::size_t>& range) {
+                              for (std::size_t g = range.begin(); g != range.end(); ++g) {
+                                  if (cancel && cancel->load(std::memory_order_relaxed)) {
+                                      cancelled.store(true, std::memory_order_relaxed);
+                                      return;
+                                  }
+                                  run_group(g);
+                              }
+                          });
+    });
+    if (cancelled.load()) throw BatchCancelled();
+}
+
 }  // namespace
 
 std::vector<std::optional<double>> CostEngine::evaluate_raw(std::span<const double> gains,
@@ -90,20 +111,7 @@ std::vector<std::optional<double>> CostEngine::evaluate_plant_jobs(std::span<con
                 per_plant[slots[first + j]] = weighted_cost(scenario_, results[j].metrics);
     };
     const std::size_t groups = (jobs.size() + width - 1) / width;
-    std::atomic<bool> cancelled{false};
-    arena_->execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups, 1),
-                          [&](const tbb::blocked_range<std::size_t>& range) {
-                              for (std::size_t g = range.begin(); g != range.end(); ++g) {
-                                  if (cancel_ && cancel_->load(std::memory_order_relaxed)) {
-                                      cancelled.store(true, std::memory_order_relaxed);
-                                      return;
-                                  }
-                                  run_group(g);
-                              }
-                          });
-    });
-    if (cancelled.load()) throw BatchCancelled();
+    run_groups(*arena_, cancel_, groups, run_group);
     return per_plant;
 }
 
@@ -132,20 +140,7 @@ std::vector<RolloutResult> CostEngine::rollout_plants(std::span<const double> ga
             results[first] = rollout(scenario_, controller_, gains, *jobs[first].plant);
     };
     const std::size_t groups = (jobs.size() + width - 1) / width;
-    std::atomic<bool> cancelled{false};
-    arena_->execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups, 1),
-                          [&](const tbb::blocked_range<std::size_t>& range) {
-                              for (std::size_t g = range.begin(); g != range.end(); ++g) {
-                                  if (cancel_ && cancel_->load(std::memory_order_relaxed)) {
-                                      cancelled.store(true, std::memory_order_relaxed);
-                                      return;
-                                  }
-                                  run_group(g);
-                              }
-                          });
-    });
-    if (cancelled.load()) throw BatchCancelled();
+    run_groups(*arena_, cancel_, groups, run_group);
     return results;
 }
 
