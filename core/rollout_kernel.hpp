@@ -107,17 +107,6 @@ PENDULUM_SIMD_INLINE Packs<L, N> advance(const Packs<L, N>& x, double h, const P
     return r;
 }
 
-// x + (h/6)·(k1 + 2·k2 + 2·k3 + k4), component by component.
-template <class L, int N>
-PENDULUM_SIMD_INLINE Packs<L, N> rk4_combine(const Packs<L, N>& x, double h6, const Packs<L, N>& k1,
-                                             const Packs<L, N>& k2, const Packs<L, N>& k3,
-                                             const Packs<L, N>& k4) {
-    Packs<L, N> r = x;
-    for (int i = 0; i < N; ++i)
-        r.v[i] = x.v[i] + h6 * (k1.v[i] + 2 * k2.v[i] + 2 * k3.v[i] + k4.v[i]);
-    return r;
-}
-
 // One sample as an observer sees it (before the step that follows it): the true state, what the
 // law measured, the reference, the error and applied u the metrics use, the law's trace.
 template <class L>
@@ -259,6 +248,30 @@ typename L::M abandon_check(const EarlyStop& es, const BasicMetricsAccumulator<L
     return L::mask_or(abandoned, L::mask_and(flag > L::splat(0.5), L::mask_not(diverged)));
 }
 
+// After sample k's box test (`left`: the lanes outside it): records the lanes that have just
+// diverged, then parks every finished lane (diverged or abandoned) on the initial state (θ0, θ̇0,
+// the law's x0), unless none is left running. An abandoned lane that leaves the box is parked but
+// stays abandoned. Returns the finished lanes.
+template <class L, class State>
+PENDULUM_SIMD_INLINE typename L::M park_finished(typename L::M left, std::int64_t k,
+                                                 LaneOutcome* out, typename L::M& diverged,
+                                                 typename L::M abandoned, typename L::D& th,
+                                                 typename L::D& om, State& x, const State& x0,
+                                                 typename L::D theta0, typename L::D omega0) {
+    using M = typename L::M;
+    const M fresh = L::mask_and(left, L::mask_not(L::mask_or(diverged, abandoned)));
+    for (int i = 0; i < L::width; ++i)
+        if (L::lane(fresh, i)) out[i].diverged_at = k;
+    diverged = L::mask_or(diverged, fresh);
+    const M done = L::mask_or(diverged, abandoned);
+    if (!L::all(done)) {
+        th = L::select(done, theta0, th);
+        om = L::select(done, omega0, om);
+        x = select_packs<L>(done, x0, x);
+    }
+    return done;
+}
+
 // zoh (docs/model.md §5.2): the controller samples at t_k and holds u over [t_k, t_k + h); its
 // states advance after the plant step. Rolls out L::width lanes in lockstep until k = N or every
 // lane has diverged. A lane that diverges is recorded and parked on the initial state: its later
@@ -290,16 +303,9 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
         const double t = static_cast<double>(k) * h;
         const M left = L::mask_not(inside_finite_box<L>(th, om));
         if (L::any(L::mask_and(left, L::mask_not(diverged)))) [[unlikely]] {
-            // an abandoned lane that leaves the box is parked but stays abandoned
-            const M fresh = L::mask_and(left, L::mask_not(L::mask_or(diverged, abandoned)));
-            for (int i = 0; i < L::width; ++i)
-                if (L::lane(fresh, i)) out[i].diverged_at = k;
-            diverged = L::mask_or(diverged, fresh);
-            const M done = L::mask_or(diverged, abandoned);
+            const M done =
+                park_finished<L>(left, k, out, diverged, abandoned, th, om, x, x0, theta0, omega0);
             if (L::all(done)) break;
-            th = L::select(done, theta0, th);
-            om = L::select(done, omega0, om);
-            x = select_packs<L>(done, x0, x);
             if constexpr (Sensed) sensor.park(done);
         }
         const RefSample r = reference_at(setup.reference, t);
@@ -371,6 +377,12 @@ PENDULUM_SIMD_INLINE Stage<L, Law> continuous_stage(
 // continuous: classical RK4 on the augmented state (θ, θ̇, the law's states), the law evaluated
 // at every stage from that stage's state and time; the sample u_k of the metrics is u at
 // (x_k, t_k). Lockstep, divergence and parking as in zoh.
+//
+// The four stages run as one loop over a single inlined copy of the stage, and the weighted sum
+// k1 + 2·k2 + 2·k3 + k4 is accumulated as the stages come, ((k1 + 2·k2) + 2·k3) + 1·k4: the same
+// operations in the same order as the written sum (1·k4 is k4 exactly), so the same bits. Four
+// inlined copies of a law with states made GCC 12 keep ~100 KB of the step's values on the stack
+// (4-5x the zoh time per particle-step); one copy keeps them in registers.
 template <class L, class Law, class Observer = NoSampleObserver>
 void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* out,
                         Observer&& observe = {}, const EarlyStop* early = nullptr) {
@@ -389,48 +401,69 @@ void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOu
     M diverged = L::none(), abandoned = L::none();
     for (int i = 0; i < L::width; ++i) out[i] = LaneOutcome{false, -1, {}, -1};
     std::int64_t next_check = early ? early->every : -1;
+    // stage s runs at t + offset[s] from (θ, θ̇, x) + step[s]·(the previous stage's derivatives)
+    const double offset[4] = {0.0, h2, h2, h};
+    const double step[4] = {0.0, h2, h2, h};
+    const double weight[4] = {1.0, 2.0, 2.0, 1.0};
 
     for (std::int64_t k = 0;; ++k) {
         const double t = static_cast<double>(k) * h;
         const M left = L::mask_not(inside_finite_box<L>(th, om));
         if (L::any(L::mask_and(left, L::mask_not(diverged)))) [[unlikely]] {
-            // an abandoned lane that leaves the box is parked but stays abandoned
-            const M fresh = L::mask_and(left, L::mask_not(L::mask_or(diverged, abandoned)));
-            for (int i = 0; i < L::width; ++i)
-                if (L::lane(fresh, i)) out[i].diverged_at = k;
-            diverged = L::mask_or(diverged, fresh);
-            const M done = L::mask_or(diverged, abandoned);
+            const M done =
+                park_finished<L>(left, k, out, diverged, abandoned, th, om, x, x0, theta0, omega0);
             if (L::all(done)) break;
-            th = L::select(done, theta0, th);
-            om = L::select(done, omega0, om);
-            x = select_packs<L>(done, x0, x);
         }
-        const Stage<L, Law> k1 = continuous_stage<L, Law>(setup, p, kc, t, th, om, x);
-        const D e = k1.r.th - th;
-        metrics.add(k, t, th, k1.r.th, e, k1.u);
-        if constexpr (kObserves<Observer>)
-            observe_sample<L, Law>(observe, k, t, th, om, Measurement<L>{th, om, L::splat(0.0)},
-                                   k1.r, e, k1.u, x, k1.out);
-        if (k == next_check) [[unlikely]] {
-            next_check += early->every;
-            abandoned = abandon_check<L>(*early, metrics, diverged, abandoned);
-            record_abandoned<L>(out, abandoned, k);
-            if (L::all(L::mask_or(diverged, abandoned))) break;
+        // the stage's state, and the running weighted sums of the derivatives
+        D th_s = th, om_s = om, sum_t = om, sum_w = om;
+        State x_s = x, sum_x = x;
+        bool last = false;
+#pragma GCC unroll 1
+        for (int s = 0; s < 4; ++s) {
+            if (s > 0) {  // (θ, θ̇, x) + step[s]·(the previous stage's derivatives)
+                th_s = th + step[s] * th_s;
+                om_s = om + step[s] * om_s;
+                x_s = advance<L>(x, step[s], x_s);
+            }
+            const Stage<L, Law> st =
+                continuous_stage<L, Law>(setup, p, kc, t + offset[s], th_s, om_s, x_s);
+            if (s == 0) {
+                const D e = st.r.th - th;
+                metrics.add(k, t, th, st.r.th, e, st.u);
+                if constexpr (kObserves<Observer>)
+                    observe_sample<L, Law>(observe, k, t, th, om,
+                                           Measurement<L>{th, om, L::splat(0.0)}, st.r, e, st.u, x,
+                                           st.out);
+                if (k == next_check) [[unlikely]] {
+                    next_check += early->every;
+                    abandoned = abandon_check<L>(*early, metrics, diverged, abandoned);
+                    record_abandoned<L>(out, abandoned, k);
+                    if (L::all(L::mask_or(diverged, abandoned))) {
+                        last = true;
+                        break;
+                    }
+                }
+                if (k == N) {
+                    last = true;
+                    break;
+                }
+                sum_t = om_s;
+                sum_w = st.omega_dot;
+                sum_x = st.x_dot;
+            } else {
+                sum_t = sum_t + weight[s] * om_s;
+                sum_w = sum_w + weight[s] * st.omega_dot;
+                sum_x = advance<L>(sum_x, weight[s], st.x_dot);
+            }
+            // the next stage's state advances along this stage's derivatives
+            th_s = om_s;
+            om_s = st.omega_dot;
+            x_s = st.x_dot;
         }
-        if (k == N) break;
-
-        const D th2 = th + h2 * om, om2 = om + h2 * k1.omega_dot;
-        const Stage<L, Law> k2 =
-            continuous_stage<L, Law>(setup, p, kc, t + h2, th2, om2, advance<L>(x, h2, k1.x_dot));
-        const D th3 = th + h2 * om2, om3 = om + h2 * k2.omega_dot;
-        const Stage<L, Law> k3 =
-            continuous_stage<L, Law>(setup, p, kc, t + h2, th3, om3, advance<L>(x, h2, k2.x_dot));
-        const D th4 = th + h * om3, om4 = om + h * k3.omega_dot;
-        const Stage<L, Law> k4 =
-            continuous_stage<L, Law>(setup, p, kc, t + h, th4, om4, advance<L>(x, h, k3.x_dot));
-        th = th + h6 * (om + 2 * om2 + 2 * om3 + om4);
-        om = om + h6 * (k1.omega_dot + 2 * k2.omega_dot + 2 * k3.omega_dot + k4.omega_dot);
-        x = rk4_combine<L>(x, h6, k1.x_dot, k2.x_dot, k3.x_dot, k4.x_dot);
+        if (last) break;
+        th = th + h6 * sum_t;
+        om = om + h6 * sum_w;
+        x = advance<L>(x, h6, sum_x);
     }
     for (int i = 0; i < L::width; ++i) {
         out[i].diverged = L::lane(diverged, i);
