@@ -361,17 +361,17 @@ struct Stage {
 };
 
 template <class L, class Law>
-PENDULUM_SIMD_INLINE Stage<L, Law> continuous_stage(
-    const RolloutSetup& setup, const LanePacks<L>& p,
-    const typename Law::template Coefficients<L>& kc, double t, typename L::D th, typename L::D om,
-    const typename Law::template State<L>& x) {
-    const RefSample r = reference_at(setup.reference, t);
+PENDULUM_SIMD_INLINE void continuous_stage(const RolloutSetup& setup, const LanePacks<L>& p,
+                                           const typename Law::template Coefficients<L>& kc,
+                                           double t, typename L::D th, typename L::D om,
+                                           const typename Law::template State<L>& x,
+                                           Stage<L, Law>& st) {
+    st.r = reference_at(setup.reference, t);
     const Measurement<L> m{th, om, sine<L>(th)};
-    const auto c = Law::template law<L>(setup, kc, x, m, r);
-    const typename L::D u = clip<L>(setup, c.u);
-    const typename L::D acc =
-        plant_acceleration<L>(p, m.sin_theta, om, u, disturbance_at(setup, t));
-    return {acc, u, Law::template derivative<L>(setup, kc, x, m, r, c, u), c, r};
+    st.out = Law::template law<L>(setup, kc, x, m, st.r);
+    st.u = clip<L>(setup, st.out.u);
+    st.omega_dot = plant_acceleration<L>(p, m.sin_theta, om, st.u, disturbance_at(setup, t));
+    st.x_dot = Law::template derivative<L>(setup, kc, x, m, st.r, st.out, st.u);
 }
 
 // continuous: classical RK4 on the augmented state (θ, θ̇, the law's states), the law evaluated
@@ -418,6 +418,7 @@ void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOu
         D th_s = th, om_s = om, sum_t = om, sum_w = om;
         State x_s = x, sum_x = x;
         bool last = false;
+        Stage<L, Law> st;
 #pragma GCC unroll 1
         for (int s = 0; s < 4; ++s) {
             if (s > 0) {  // (θ, θ̇, x) + step[s]·(the previous stage's derivatives)
@@ -425,8 +426,7 @@ void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOu
                 om_s = om + step[s] * om_s;
                 x_s = advance<L>(x, step[s], x_s);
             }
-            const Stage<L, Law> st =
-                continuous_stage<L, Law>(setup, p, kc, t + offset[s], th_s, om_s, x_s);
+            continuous_stage<L, Law>(setup, p, kc, t + offset[s], th_s, om_s, x_s, st);
             if (s == 0) {
                 const D e = st.r.th - th;
                 metrics.add(k, t, th, st.r.th, e, st.u);
