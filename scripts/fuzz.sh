@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz with clang, AddressSanitizer and UndefinedBehavior-
-# Sanitizer in build-fuzz/, then runs each for N seconds (default 30) from its seed corpus.
+# Sanitizer (in build-fuzz/, or a folder given by FUZZ_BUILD_DIR), then runs each for N seconds
+# (default 30) from its seed corpus.
 #
 #   bash scripts/fuzz.sh          # 30 s per target (.ci/run: FUZZ_SEED=1, 60 s per target)
 #   bash scripts/fuzz.sh 600      # the longer run, before a release or after touching a parser:
@@ -15,9 +16,10 @@
 # FUZZ_SEED, are the ones that explore.
 # Targets: fuzz_scenario (core/scenario.cpp + core/json_reader.cpp, then a rollout of whatever
 # parses) and fuzz_cli (the option parsing and flag checks of simulate, tuner and compare).
-# New interesting inputs go to build-fuzz/corpus/TARGET (the seeds in tests/fuzz/corpus are only
-# read); a crashing input is saved as build-fuzz/artifacts/TARGET-crash-*, and the script exits 1.
-# Reproduce one with: build-fuzz/bin/TARGET build-fuzz/artifacts/TARGET-crash-...
+# The build folder BUILD is build-fuzz, or FUZZ_BUILD_DIR (below; .ci/run: build-asan). New
+# interesting inputs go to BUILD/corpus/TARGET (the seeds in tests/fuzz/corpus are only read); a
+# crashing input is saved as BUILD/artifacts/TARGET-crash-*, and the script exits 1.
+# Reproduce one with: BUILD/bin/TARGET BUILD/artifacts/TARGET-crash-...
 # Needs clang and libFuzzer (Debian: clang, libclang-rt-14-dev; scripts/setup.sh installs them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -46,18 +48,27 @@ if [ -z "$cxx" ]; then
   exit 1
 fi
 
-# The batched SIMD kernel (core/batch_kernel.cpp, three objects) without ASan and UBSan, as in
-# scripts/sanitize.sh: clang took minutes of CPU for each of its sanitized objects (over 5 with
-# ASan, over 8.5 with UBSan alone, 9 s with neither), most of this script's time, while the
-# targets reach it only through fuzz_cli's tiny tuning runs; its one-lane instantiation
-# (core/simulator.cpp, what fuzz_scenario's rollouts run) keeps both.
-build=build-fuzz
-cmake -S . -B "$build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
-  -DTUNER_FUZZ=ON -DTUNER_SANITIZE=address,undefined -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all" \
-  -DTUNER_KERNEL_NO_SANITIZE=address,undefined \
-  -DTUNER_BUILD_TESTS=OFF -DTUNER_BUILD_BENCHMARKS=OFF >"$build.configure.log" 2>&1 ||
-  { cat "$build.configure.log" >&2; exit 1; }
+# The batched SIMD kernel (core/batch_kernel.cpp, three objects) without ASan, UBSan and coverage
+# instrumentation, as in scripts/sanitize.sh: clang took minutes of CPU for each of its sanitized
+# objects (over 5 with ASan, over 8.5 with UBSan alone, 9 s with neither), most of this script's
+# time, while the targets reach it only through fuzz_cli's tiny tuning runs; its one-lane
+# instantiation (core/simulator.cpp, what fuzz_scenario's rollouts run) keeps all three.
+# FUZZ_BUILD_DIR: a folder already configured with -DTUNER_FUZZ=ON and the same sanitizers (the
+# ASan + UBSan pass's build-asan, which scripts/sanitize.sh configures so: .ci/run builds the
+# project once under ASan + UBSan for both passes) is used as it is; any other folder, by default
+# build-fuzz, is configured here for the fuzz targets alone.
+build="${FUZZ_BUILD_DIR:-build-fuzz}"
+if [ -f "$build/CMakeCache.txt" ] && grep -qx 'TUNER_FUZZ:BOOL=ON' "$build/CMakeCache.txt" &&
+   grep -qx 'TUNER_SANITIZE:STRING=address,undefined' "$build/CMakeCache.txt"; then
+  echo "fuzz: using $build as configured (TUNER_FUZZ=ON, ASan + UBSan)"
+else
+  cmake -S . -B "$build" -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+    -DTUNER_FUZZ=ON -DTUNER_SANITIZE=address,undefined -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all" \
+    -DTUNER_KERNEL_NO_SANITIZE=address,undefined,fuzzer-no-link \
+    -DTUNER_BUILD_TESTS=OFF -DTUNER_BUILD_BENCHMARKS=OFF >"$build.configure.log" 2>&1 ||
+    { cat "$build.configure.log" >&2; exit 1; }
+fi
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
 
 # LeakSanitizer needs ptrace-like thread suspension, which some containers forbid (it then aborts

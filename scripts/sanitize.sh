@@ -3,7 +3,7 @@
 #
 #   bash scripts/sanitize.sh asan   # build-asan (clang): AddressSanitizer + UndefinedBehavior-
 #                                   # Sanitizer (+ LeakSanitizer where it works), the ctest suite
-#   bash scripts/sanitize.sh tsan   # build-tsan (GCC): ThreadSanitizer, the tests that run threads
+#   bash scripts/sanitize.sh tsan   # build-tsan (clang): ThreadSanitizer, the tests that run threads
 #   bash scripts/sanitize.sh all    # both (the default; what .ci/run does)
 #
 # Every report is fatal (halt_on_error, -fno-sanitize-recover), so a finding fails its test and
@@ -48,11 +48,14 @@ configure_and_build() {  # folder, C++ compiler, TUNER_SANITIZE, extra flags, [m
      ! grep -qx "CMAKE_CXX_COMPILER:[A-Z]*=$cxx" "$dir/CMakeCache.txt"; then
     rm -rf "$dir/CMakeCache.txt" "$dir/CMakeFiles"
   fi
+  # -DTUNER_TEST_OPT=-O0: the test sources themselves unoptimised (tests/CMakeLists.txt): under
+  # clang's ASan + UBSan that compiles tests/e2e_cli.cpp in 12.8 s of CPU against 31.3 s at -O2,
+  # while the project's code, what the sanitizers are there for, keeps -O2.
   # -g1: line tables, enough for the reports' stack traces (file:line), and a third less compile
   # time than -g (measured on tests/test_tuning.cpp under GCC's ASan: 33 s against 45 s of CPU).
   cmake -S . -B "$dir" -DCMAKE_CXX_COMPILER="$cxx" \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
-    -DTUNER_SANITIZE="$sanitizers" -DCMAKE_CXX_FLAGS="$flags" "$@" \
+    -DTUNER_SANITIZE="$sanitizers" -DCMAKE_CXX_FLAGS="$flags" -DTUNER_TEST_OPT=-O0 "$@" \
     -DTUNER_BUILD_BENCHMARKS=OFF -DTUNER_BUILD_TESTS=ON >"$dir.configure.log" 2>&1 ||
     { cat "$dir.configure.log" >&2; return 1; }
   echo "sanitize: building $dir"
@@ -93,7 +96,7 @@ run_asan() {
   # GCC 12 (tests/test_tuning.cpp: 17 s against 41 s of CPU; GCC's UBSan alone takes 42 s), and
   # clang's -fsanitize=undefined has the checks GCC's leaves out (float-cast-overflow) or that
   # were left out here under GCC for speed (pointer-overflow, alignment, null). GCC stays the
-  # compiler of the normal build and of the TSan pass.
+  # compiler of the normal build.
   # The batched SIMD kernel (core/batch_kernel.cpp: its generic, AVX2 and AVX-512 objects;
   # core/CMakeLists.txt, TUNER_KERNEL_NO_SANITIZE) is compiled without ASan and UBSan. Under ASan
   # each of its vector loads and stores is a library call (__asan_loadN/storeN): the pass spent
@@ -107,10 +110,15 @@ run_asan() {
   # built by clang 14 it does not give the scalar path's bits (BatchRollout.* failed here: itae,
   # settling_time and peak_u differ in the last bits on every controller, avx512 only; the generic
   # and AVX2 objects match). GCC's AVX-512 object, the normal build's, matches and is tested there.
+  # The same folder builds the libFuzzer targets (TUNER_FUZZ=ON: the project's libraries also get
+  # libFuzzer's coverage instrumentation, -fsanitize=fuzzer-no-link, which the kernel objects are
+  # left without as well), so .ci/run's fuzz pass (FUZZ_BUILD_DIR=build-asan scripts/fuzz.sh)
+  # compiles nothing again: one ASan + UBSan build of the project instead of two.
   local cxx
   cxx="$(find_clang)"
   configure_and_build build-asan "$cxx" "address,undefined" "-fno-sanitize-recover=all" \
-    -DTUNER_KERNEL_NO_SANITIZE=address,undefined -DTUNER_AVX512_KERNEL=OFF
+    -DTUNER_KERNEL_NO_SANITIZE=address,undefined,fuzzer-no-link -DTUNER_AVX512_KERNEL=OFF \
+    -DTUNER_FUZZ=ON
   local leaks=0
   if lsan_works; then leaks=1; else echo "sanitize: LeakSanitizer does not work here; detect_leaks=0"; fi
   export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=$leaks:detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1:symbolize=1"
@@ -208,11 +216,15 @@ run_tsan() {
   t0=$(date +%s)
   # The batched SIMD kernel objects are compiled without TSan (TUNER_KERNEL_NO_SANITIZE): they
   # run no threads and touch only the rollout group's own buffers, which the instrumented engine
-  # (core/cost_engine.cpp) hands out and collects; under TSan GCC spent most of this pass's build
-  # on them. Only the two test binaries and the programs the end-to-end tests run are built.
+  # (core/cost_engine.cpp) hands out and collects. Only the two test binaries and the programs the
+  # end-to-end tests run are built. Clang, as for ASan: GCC 12's TSan build of the same targets
+  # took 1071 s of CPU from a fresh clone (README "Sanitizers and fuzzing" has clang's), and the
+  # ITT bridge below works with either runtime (checked with clang 14: a clean parallel_for
+  # passes, a racy body is reported). Without the AVX-512 kernel object, as in the ASan pass
+  # (clang 14's is not bit-identical to the scalar path).
   local build_targets=(unit_tests e2e_tests)
-  configure_and_build build-tsan "$(command -v c++)" thread "-DTBB_USE_PROFILING_TOOLS=2" \
-    -DTUNER_KERNEL_NO_SANITIZE=thread
+  configure_and_build build-tsan "$(find_clang)" thread "-DTBB_USE_PROFILING_TOOLS=2" \
+    -DTUNER_KERNEL_NO_SANITIZE=thread -DTUNER_AVX512_KERNEL=OFF
   write_itt_bridge "$root/build-tsan/tsan_itt_bridge"
   if ! grep -q "TBB_VERSION_MAJOR 2021" /usr/include/oneapi/tbb/version.h 2>/dev/null; then
     echo "sanitize: warning: the ITT bridge was written for oneTBB 2021; check its wrappers" >&2

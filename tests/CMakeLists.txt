@@ -3,13 +3,34 @@ include(GoogleTest)
 # One binary for the unit tests (faster to build on 2 cores), one for end-to-end tests of the
 # command-line programs. Every tests/test_*.cpp file is a unit test, tests/e2e_*.cpp end to end.
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+file(GLOB E2E_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e_*.cpp)
+
+# The test code itself is compiled with less optimisation than the code it tests (which keeps the
+# build type's flags): the tests spend their time in the project's libraries and programs, while
+# optimising the tests' own code (GoogleTest's macros, JSON handling) was about half of every
+# build's compile time. Measured on tests/e2e_cli.cpp (CPU seconds): GCC 12 28.7 at -O3, 16.1 at
+# -O1, 10.0 at -O0; clang 14 with ASan + UBSan 31.3 at -O2, 27.3 at -O1, 12.8 at -O0. Floating
+# point gives the same bits at any level here (SSE2 arithmetic, -ffp-contract=off, no fast-math),
+# so no test's expectation depends on it. TUNER_TEST_OPT is appended to the test sources' flags
+# (the last -O wins): -O1 by default, -O0 in the sanitizer builds (scripts/sanitize.sh), empty to
+# compile the tests as the rest. Left at the build type's level: the test files that instantiate
+# the kernel's templates themselves (a slow kernel there would slow the test, not the build).
+set(TUNER_TEST_OPT "-O1" CACHE STRING
+    "Extra flags for the test sources (tests/test_*.cpp, tests/e2e_*.cpp), e.g. -O1; empty: none")
+if(TUNER_TEST_OPT)
+  set(tuner_test_opt_sources ${UNIT_TEST_SOURCES} ${E2E_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_support.cpp)
+  list(REMOVE_ITEM tuner_test_opt_sources ${CMAKE_CURRENT_SOURCE_DIR}/test_batch_rollout.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/test_sensor.cpp)
+  separate_arguments(tuner_test_opt_flags UNIX_COMMAND "${TUNER_TEST_OPT}")
+  set_source_files_properties(${tuner_test_opt_sources} PROPERTIES COMPILE_OPTIONS "${tuner_test_opt_flags}")
+endif()
+
 add_executable(unit_tests ${UNIT_TEST_SOURCES})
 target_link_libraries(unit_tests PRIVATE tuner_pareto tuner_export tuner_service tuner_reproduce tuner_suite tuner_tuning tuner_core tuner_optimizers GTest::gtest_main
                       NLopt::nlopt nlohmann_json::nlohmann_json)
 target_compile_definitions(unit_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
-file(GLOB E2E_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e_*.cpp)
 if(E2E_TEST_SOURCES)
   add_executable(e2e_tests ${E2E_TEST_SOURCES} e2e_support.cpp)
   target_link_libraries(e2e_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json fmt::fmt)

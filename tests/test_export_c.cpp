@@ -38,7 +38,7 @@ void* g_state = nullptr;
 // The exported controller as a law of the kernel: u from the C, which keeps its own states.
 struct ExportedLaw {
     static constexpr bool needs_sine = false;
-    static constexpr int states = 0;
+    [[maybe_unused]] static constexpr int states = 0;
     template <class L>
     struct Coefficients {};
     template <class L>

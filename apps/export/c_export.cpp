@@ -128,27 +128,29 @@ I make_i(std::string text, std::vector<int> uses) {
 D binary(const D& a, const char* op, const D& b) {
     return make_d(fmt::format("{} {} {}", a.text, op, b.text), ids({&a, &b}));
 }
+// The whole arithmetic of core/lanes.hpp's interface, whether or not a law uses each operator yet
+// ([[maybe_unused]]: clang warns of the ones no law calls today).
 inline D operator+(const D& a, const D& b) { return binary(a, "+", b); }
 inline D operator-(const D& a, const D& b) { return binary(a, "-", b); }
 inline D operator*(const D& a, const D& b) { return binary(a, "*", b); }
 inline D operator/(const D& a, const D& b) { return binary(a, "/", b); }
 inline D operator+(const D& a, double b) { return a + constant(b); }
-inline D operator-(const D& a, double b) { return a - constant(b); }
-inline D operator*(const D& a, double b) { return a * constant(b); }
+[[maybe_unused]] inline D operator-(const D& a, double b) { return a - constant(b); }
+[[maybe_unused]] inline D operator*(const D& a, double b) { return a * constant(b); }
 inline D operator/(const D& a, double b) { return a / constant(b); }
 inline D operator+(double a, const D& b) { return constant(a) + b; }
 inline D operator-(double a, const D& b) { return constant(a) - b; }
 inline D operator*(double a, const D& b) { return constant(a) * b; }
-inline D operator/(double a, const D& b) { return constant(a) / b; }
-inline D operator-(const D& a) { return make_d("-" + a.text, ids({&a})); }
+[[maybe_unused]] inline D operator/(double a, const D& b) { return constant(a) / b; }
+[[maybe_unused]] inline D operator-(const D& a) { return make_d("-" + a.text, ids({&a})); }
 
 M compare(const D& a, const char* op, const D& b) {
     return make_m(fmt::format("{} {} {}", a.text, op, b.text), ids({&a, &b}));
 }
 inline M operator<(const D& a, const D& b) { return compare(a, "<", b); }
 inline M operator>(const D& a, const D& b) { return compare(a, ">", b); }
-inline M operator<=(const D& a, const D& b) { return compare(a, "<=", b); }
-inline M operator>=(const D& a, const D& b) { return compare(a, ">=", b); }
+[[maybe_unused]] inline M operator<=(const D& a, const D& b) { return compare(a, "<=", b); }
+[[maybe_unused]] inline M operator>=(const D& a, const D& b) { return compare(a, ">=", b); }
 
 std::string u64(std::int64_t x) {
     return fmt::format("UINT64_C(0x{:016x})", static_cast<std::uint64_t>(x));
@@ -156,16 +158,16 @@ std::string u64(std::int64_t x) {
 inline I operator&(const I& a, std::int64_t b) {
     return make_i(a.text + " & " + u64(b), ids({&a}));
 }
-inline I operator|(const I& a, const I& b) {
+[[maybe_unused]] inline I operator|(const I& a, const I& b) {
     return make_i(a.text + " | " + b.text, ids({&a, &b}));
 }
-inline I operator^(const I& a, const I& b) {
+[[maybe_unused]] inline I operator^(const I& a, const I& b) {
     return make_i(a.text + " ^ " + b.text, ids({&a, &b}));
 }
 
 // The lane pack of recorded C (core/lanes.hpp's interface, width one).
 struct CodeLanes {
-    static constexpr int width = 1;
+    [[maybe_unused]] static constexpr int width = 1;
     using D = exporter::D;
     using M = exporter::M;
     using I = exporter::I;

@@ -26,9 +26,6 @@ ojson iso_time(std::optional<double> t) {
     return fmt::format("{}.{:03d}Z", buf, ms);
 }
 
-// A job body nests a scenario a few levels deep: far less than files may (kMaxJsonDepth).
-constexpr std::size_t kMaxNesting = 64;
-
 std::string gain_names_of(const ojson& request, std::vector<std::string>& names) {
     try {
         const auto kind =
