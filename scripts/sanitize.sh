@@ -222,9 +222,21 @@ run_tsan() {
   # ITT bridge below works with either runtime (checked with clang 14: a clean parallel_for
   # passes, a racy body is reported). Without the AVX-512 kernel object, as in the ASan pass
   # (clang 14's is not bit-identical to the scalar path).
+  # The tests that run work on several threads: the TBB cost engine, tuning and the optimisers'
+  # thread-count determinism (unit), and the programs with --threads, the compare suite runner
+  # (a TBB arena of runs), the signal-driven cancel flag, and the tuning service (end to end),
+  # with its store-failure retry and multiplexed event stream (ServeStore: all but the paging
+  # test, which parses 16 MB of JSON and takes a minute under TSan for no thread it adds).
+  local suites='CostEngine|BatchCostEngine|EarlyStop|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce|Serve|ServeLoad'
+  local threaded="^((${suites})\.|ServeStore\.(AStoreFailure|AnEndTheStore|OneEventStream))"
+  # Only the test files that define those suites are built (TUNER_TEST_SOURCES,
+  # tests/CMakeLists.txt): the rest would be compiled under TSan for no test that runs.
+  local sources
+  sources="$(grep -lE "^(TEST|TEST_F|TEST_P)\((${suites}|ServeStore)," tests/test_*.cpp tests/e2e_*.cpp |
+    xargs -n1 basename | paste -sd';')"
   local build_targets=(unit_tests e2e_tests)
   configure_and_build build-tsan "$(find_clang)" thread "-DTBB_USE_PROFILING_TOOLS=2" \
-    -DTUNER_KERNEL_NO_SANITIZE=thread -DTUNER_AVX512_KERNEL=OFF
+    -DTUNER_KERNEL_NO_SANITIZE=thread -DTUNER_AVX512_KERNEL=OFF "-DTUNER_TEST_SOURCES=$sources"
   write_itt_bridge "$root/build-tsan/tsan_itt_bridge"
   if ! grep -q "TBB_VERSION_MAJOR 2021" /usr/include/oneapi/tbb/version.h 2>/dev/null; then
     echo "sanitize: warning: the ITT bridge was written for oneTBB 2021; check its wrappers" >&2
@@ -233,16 +245,10 @@ run_tsan() {
   export INTEL_LIBITTNOTIFY64="$root/build-tsan/tsan_itt_bridge.so" INTEL_ITTNOTIFY_GROUPS=sync
   # Suppressions: see tests/tsan.supp (uninstrumented third-party code only).
   export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=4:suppressions=$root/tests/tsan.supp"
-  # The tests that run work on several threads: the TBB cost engine, tuning and the optimisers'
-  # thread-count determinism (unit), and the programs with --threads, the compare suite runner
-  # (a TBB arena of runs), the signal-driven cancel flag, and the tuning service (end to end),
-  # with its store-failure retry and multiplexed event stream (ServeStore: all but the paging
-  # test, which parses 16 MB of JSON and takes a minute under TSan for no thread it adds).
-  local threaded='^((CostEngine|BatchCostEngine|EarlyStop|Tuning|OptDeterminism|OptBudget|OptTwoStage|OptNlopt|CliCompare|CliSignals|CliTuner|CliReproduce|Serve|ServeLoad)\.|ServeStore\.(AStoreFailure|AnEndTheStore|OneEventStream))'
   export TUNER_TEST_TIMEOUT_SCALE="$tsan_timeout_scale"
   echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   local TIMEFORMAT="sanitize: build-tsan tests ran in %0R s (CPU %0U s user + %0S s sys)"
-  time ctest --test-dir build-tsan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
+  time ctest --test-dir build-tsan --output-on-failure --no-tests=error -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
     "${extra_ctest[@]}"
   echo "sanitize: tsan pass clean in $(elapsed "$t0") s"
 }

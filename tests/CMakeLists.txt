@@ -5,6 +5,27 @@ include(GoogleTest)
 file(GLOB UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 file(GLOB E2E_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e_*.cpp)
 
+# TUNER_TEST_SOURCES: build only the test files named here (file names, e.g.
+# "test_cost_engine.cpp;e2e_cli.cpp"; empty: all of them). The TSan pass (scripts/sanitize.sh
+# tsan) builds only the files that hold the threaded tests it runs: the other test files would
+# be compiled under TSan for no test.
+set(TUNER_TEST_SOURCES "" CACHE STRING "Only these test files (names; empty: every test file)")
+if(TUNER_TEST_SOURCES)
+  foreach(tuner_list UNIT_TEST_SOURCES E2E_TEST_SOURCES)
+    set(tuner_kept)
+    foreach(tuner_file IN LISTS ${tuner_list})
+      get_filename_component(tuner_name ${tuner_file} NAME)
+      if(tuner_name IN_LIST TUNER_TEST_SOURCES)
+        list(APPEND tuner_kept ${tuner_file})
+      endif()
+    endforeach()
+    set(${tuner_list} ${tuner_kept})
+  endforeach()
+  if(NOT UNIT_TEST_SOURCES)
+    message(FATAL_ERROR "TUNER_TEST_SOURCES names no tests/test_*.cpp file: ${TUNER_TEST_SOURCES}")
+  endif()
+endif()
+
 # The test code itself is compiled with less optimisation than the code it tests (which keeps the
 # build type's flags): the tests spend their time in the project's libraries and programs, while
 # optimising the tests' own code (GoogleTest's macros, JSON handling) was about half of every
