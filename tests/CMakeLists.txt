@@ -32,11 +32,11 @@ endif()
 # build's compile time. Measured on tests/e2e_cli.cpp (CPU seconds): GCC 12 28.7 at -O3, 16.1 at
 # -O1, 10.0 at -O0; clang 14 with ASan + UBSan 31.3 at -O2, 27.3 at -O1, 12.8 at -O0. Floating
 # point gives the same bits at any level here (SSE2 arithmetic, -ffp-contract=off, no fast-math),
-# so no test's expectation depends on it. TUNER_TEST_OPT is appended to the test sources' flags
-# (the last -O wins): -O1 by default, -O0 in the sanitizer builds (scripts/sanitize.sh), empty to
-# compile the tests as the rest. Left at the build type's level: the test files that instantiate
+# so no test's expectation depends on it (all tests pass at -O0 in the normal build and under the
+# sanitizers). TUNER_TEST_OPT is appended to the test sources' flags (the last -O wins): -O0 by
+# default and in the sanitizer builds (scripts/sanitize.sh), empty to compile the tests as the rest. Left at the build type's level: the test files that instantiate
 # the kernel's templates themselves (a slow kernel there would slow the test, not the build).
-set(TUNER_TEST_OPT "-O1" CACHE STRING
+set(TUNER_TEST_OPT "-O0" CACHE STRING
     "Extra flags for the test sources (tests/test_*.cpp, tests/e2e_*.cpp), e.g. -O1; empty: none")
 if(TUNER_TEST_OPT)
   set(tuner_test_opt_sources ${UNIT_TEST_SOURCES} ${E2E_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_support.cpp)
