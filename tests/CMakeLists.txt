@@ -34,8 +34,9 @@ endif()
 # point gives the same bits at any level here (SSE2 arithmetic, -ffp-contract=off, no fast-math),
 # so no test's expectation depends on it (all tests pass at -O0 in the normal build and under the
 # sanitizers). TUNER_TEST_OPT is appended to the test sources' flags (the last -O wins): -O0 by
-# default and in the sanitizer builds (scripts/sanitize.sh), empty to compile the tests as the rest. Left at the build type's level: the test files that instantiate
-# the kernel's templates themselves (a slow kernel there would slow the test, not the build).
+# default (scripts/sanitize.sh sets it too, so that a reused folder cannot keep another value);
+# empty compiles the tests as the rest. Left at the build type's level: the two test files that
+# instantiate the kernel's templates themselves (unoptimised, that kernel would slow the tests).
 set(TUNER_TEST_OPT "-O0" CACHE STRING
     "Extra flags for the test sources (tests/test_*.cpp, tests/e2e_*.cpp), e.g. -O1; empty: none")
 if(TUNER_TEST_OPT)
