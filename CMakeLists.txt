@@ -52,8 +52,23 @@ if(WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
 endif()
 
+# The pagmo plug-in (plugin/, optimizers/pagmo_plugin.hpp): its place in the build tree and in
+# the install (the same place relative to bin/ in both), and the build id the loader checks
+# (made once per build folder: a plug-in of another build is refused).
+include(GNUInstallDirs)
+set(TUNER_INSTALL_PLUGINDIR ${CMAKE_INSTALL_LIBDIR}/pendulum-tuner)
+set(TUNER_PLUGIN_BUILD_DIR ${CMAKE_BINARY_DIR}/${TUNER_INSTALL_PLUGINDIR})
+set(TUNER_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_FULL_LIBDIR}/pendulum-tuner)
+file(RELATIVE_PATH TUNER_PLUGIN_REL_DIR /${CMAKE_INSTALL_BINDIR} /${TUNER_INSTALL_PLUGINDIR})
+if(NOT TUNER_PLUGIN_BUILD_ID)
+  string(RANDOM LENGTH 12 ALPHABET 0123456789abcdef tuner_random)
+  set(TUNER_PLUGIN_BUILD_ID "${PROJECT_VERSION}-${tuner_random}" CACHE INTERNAL
+      "the build id the pagmo plug-in and its loader share")
+endif()
+
 add_subdirectory(core)
 add_subdirectory(optimizers)
+add_subdirectory(plugin)
 add_subdirectory(apps)
 # The Python module (python/, README "Python"), when pybind11 is there; not in the sanitizer and
 # fuzz builds.

@@ -13,6 +13,8 @@ set(TUNER_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/pendulum_tuner)
 set(TUNER_INSTALL_DOCDIR ${CMAKE_INSTALL_DATAROOTDIR}/doc/pendulum-tuner)
 
 install(TARGETS simulate tuner compare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The pagmo plug-in (plugin/CMakeLists.txt installs it) goes to lib/pendulum-tuner/, found from
+# the programs as ../lib/pendulum-tuner/ (optimizers/pagmo_loader.hpp).
 
 install(DIRECTORY data/scenarios data/paper data/baselines benchmarks/suites
         DESTINATION ${TUNER_INSTALL_DATADIR})
@@ -46,7 +48,8 @@ install(EXPORT pendulum_tuner_targets NAMESPACE pendulum_tuner::
         FILE pendulum_tunerTargets.cmake DESTINATION ${TUNER_INSTALL_CMAKEDIR})
 configure_package_config_file(cmake/pendulum_tunerConfig.cmake.in
                               ${PROJECT_BINARY_DIR}/pendulum_tunerConfig.cmake
-                              INSTALL_DESTINATION ${TUNER_INSTALL_CMAKEDIR})
+                              INSTALL_DESTINATION ${TUNER_INSTALL_CMAKEDIR}
+                              PATH_VARS TUNER_INSTALL_PLUGINDIR)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/pendulum_tunerConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/pendulum_tunerConfig.cmake

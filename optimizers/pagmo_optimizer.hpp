@@ -1,7 +1,10 @@
 #pragma once
 // pagmo2's single-objective, box-constrained algorithms behind the Optimizer interface
-// ("pagmo:cmaes", "pagmo:de", ...). pagmo's own headers stay inside pagmo_optimizer.cpp.
+// ("pagmo:cmaes", "pagmo:de", ...). pagmo itself is in a plug-in (tuner_pagmo.so,
+// optimizers/pagmo_plugin.hpp), loaded by the first PagmoOptimizer made: a program that makes
+// none never loads libpagmo. The names and their checks need no plug-in.
 #include "optimizers/optimizer.hpp"
+#include "optimizers/pagmo_plugin.hpp"
 
 namespace opt {
 
@@ -26,6 +29,8 @@ struct PagmoOptions {
 // exception of this adapter's own.
 class PagmoOptimizer final : public Optimizer {
   public:
+    // Throws AlgorithmError for a name or population pagmo would refuse, PluginError
+    // (optimizers/pagmo_loader.hpp) when the plug-in cannot be loaded.
     explicit PagmoOptimizer(PagmoOptions options);
     std::string name() const override { return "pagmo:" + options_.algorithm; }
     std::uint64_t default_max_evals(std::size_t) const override {
@@ -37,6 +42,7 @@ class PagmoOptimizer final : public Optimizer {
 
   private:
     PagmoOptions options_;
+    const pagmo_plugin::Api* plugin_ = nullptr;
 };
 
 // The names this build offers ("pagmo:cmaes", ...) with a one-line description.

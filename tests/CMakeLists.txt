@@ -59,6 +59,12 @@ if(E2E_TEST_SOURCES)
   target_compile_definitions(e2e_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TUNER_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   add_dependencies(e2e_tests simulate tuner compare)
+  # A pagmo plug-in of "another build", for tests/e2e_plugin.cpp.
+  add_library(fake_pagmo_plugin MODULE fake_pagmo_plugin.cpp)
+  target_include_directories(fake_pagmo_plugin PRIVATE ${PROJECT_SOURCE_DIR})
+  set_target_properties(fake_pagmo_plugin PROPERTIES PREFIX "")
+  target_compile_definitions(e2e_tests PRIVATE TUNER_FAKE_PLUGIN="$<TARGET_FILE:fake_pagmo_plugin>")
+  add_dependencies(e2e_tests fake_pagmo_plugin)
   # The service's tests (e2e_serve*.cpp) talk HTTP (cpp-httplib) and read the job store (SQLite).
   find_package(SQLite3 REQUIRED)
   target_link_libraries(e2e_tests PRIVATE PkgConfig::CPP_HTTPLIB SQLite::SQLite3 Threads::Threads)
@@ -86,6 +92,26 @@ if(NODE_EXECUTABLE)
            COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/serve/dashboard.test.mjs
                    --tuner $<TARGET_FILE:tuner> --artifacts ${CMAKE_BINARY_DIR}/test-artifacts)
   set_tests_properties(serve_dashboard_browser PROPERTIES LABELS e2e TIMEOUT 180 SKIP_RETURN_CODE 77)
+endif()
+
+# pagmo is loaded only when a pagmo method is used (plugin/, README: start-up): no program, test
+# binary or Python module has libpagmo or libboost_serialization as NEEDED; the plug-in has
+# (the check's positive control).
+find_program(READELF_EXECUTABLE readelf)
+if(READELF_EXECUTABLE)
+  set(tuner_no_pagmo $<TARGET_FILE:tuner> $<TARGET_FILE:compare> $<TARGET_FILE:simulate>
+      $<TARGET_FILE:unit_tests>)
+  if(TARGET e2e_tests)
+    list(APPEND tuner_no_pagmo $<TARGET_FILE:e2e_tests>)
+  endif()
+  if(TARGET pendulum_tuner)
+    list(APPEND tuner_no_pagmo $<TARGET_FILE:pendulum_tuner>)
+  endif()
+  add_test(NAME no_pagmo_needed
+           COMMAND ${CMAKE_COMMAND} -DREADELF=${READELF_EXECUTABLE}
+                   "-DWITHOUT=${tuner_no_pagmo}" -DWITH=$<TARGET_FILE:tuner_pagmo>
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/check_needed.cmake)
+  set_tests_properties(no_pagmo_needed PROPERTIES LABELS unit)
 endif()
 
 # The install: `cmake --install` into a staging prefix under the build folder, the prefix moved,

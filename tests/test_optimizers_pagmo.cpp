@@ -3,6 +3,7 @@
 // where the method allows it, stays in the box, prints nothing, gives the same bits for the
 // same seed, and reaches the known minimum of a sphere and of Rosenbrock's function.
 #include <gtest/gtest.h>
+#include <stdlib.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "optimizers/optimizer.hpp"
+#include "optimizers/pagmo_loader.hpp"
 #include "optimizers/pagmo_optimizer.hpp"
 
 namespace {
@@ -92,6 +94,25 @@ TEST(OptPagmo, EveryRequiredAlgorithmIsListed) {
     EXPECT_NO_THROW(opt::make_optimizer("pagmo:de", {.swarm = 5, .iterations = {}}));
     EXPECT_NO_THROW(opt::make_optimizer("pagmo:cmaes>nlopt:LN_BOBYQA"));
     EXPECT_NO_THROW(opt::make_optimizer("pso:clerc>pagmo:compass_search"));
+}
+
+// The plug-in (optimizers/pagmo_loader.hpp): this test binary (build/bin/unit_tests) finds the
+// build tree's, by its own place, first; $TUNER_PAGMO_PLUGIN replaces every other place.
+TEST(OptPagmo, PluginIsFoundBesideTheBinary) {
+    char self[4096] = {};
+    ASSERT_GT(readlink("/proc/self/exe", self, sizeof self - 1), 0);
+    const std::string bin_dir = std::string(self).substr(0, std::string(self).rfind('/'));
+    const std::string lib_dir = bin_dir.substr(0, bin_dir.rfind('/')) + "/lib/pendulum-tuner";
+    const auto places = opt::pagmo_plugin_candidates();
+    ASSERT_FALSE(places.empty());
+    EXPECT_EQ(places.front(), lib_dir + "/tuner_pagmo.so");
+    opt::make_optimizer("pagmo:cmaes");
+    EXPECT_EQ(opt::pagmo_plugin_path(), lib_dir + "/tuner_pagmo.so");
+
+    setenv("TUNER_PAGMO_PLUGIN", "/elsewhere/tuner_pagmo.so", 1);
+    const auto only = opt::pagmo_plugin_candidates();
+    unsetenv("TUNER_PAGMO_PLUGIN");
+    EXPECT_EQ(only, std::vector<std::string>{"/elsewhere/tuner_pagmo.so"});
 }
 
 TEST(OptPagmo, CapIsHardAndTheWholeBudgetIsSpent) {

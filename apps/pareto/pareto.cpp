@@ -5,48 +5,32 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <memory>
-#include <pagmo/algorithm.hpp>
-#include <pagmo/algorithms/moead.hpp>
-#include <pagmo/algorithms/nsga2.hpp>
-#include <pagmo/bfe.hpp>
-#include <pagmo/population.hpp>
-#include <pagmo/problem.hpp>
-#include <pagmo/threading.hpp>
-#include <pagmo/types.hpp>
 #include <stdexcept>
 
 #include "core/simulator.hpp"
+#include "optimizers/pagmo_loader.hpp"
 #include "optimizers/rng.hpp"
 
 namespace pendulum::pareto {
 
 namespace {
 
-using pagmo::vector_double;
-
-// Thrown from inside pagmo when a batch was cancelled: unwinds evolve(), caught by run_pareto.
-struct StopRun {};
-
-// What the pagmo problem's copies share: the engine, the metrics and the archive of every point
-// evaluated so far.
+// The host's side of the search (the plug-in's side: plugin/pagmo_pareto.cpp): the engine, the
+// metrics and the archive of every point evaluated so far.
 struct Context {
     CostEngine* engine = nullptr;
     std::array<Metric, 2> metrics{};
     std::size_t dim = 0;
     std::vector<ParetoPoint> archive;
     std::uint64_t penalised = 0;
+    std::exception_ptr failure;  // an exception of the engine, rethrown after the plug-in returned
 
-    // Evaluates a batch; each point also goes to the archive, in batch order.
-    vector_double evaluate(const vector_double& xs) {
-        const std::size_t n = xs.size() / dim;
-        std::vector<std::array<double, 2>> f;
-        try {
-            f = evaluate_objectives(*engine, metrics, xs, n);
-        } catch (const BatchCancelled&) {
-            throw StopRun{};
-        }
-        vector_double out(2 * n);
+    // Evaluates `n` points into out (two objectives each); each point also goes to the archive,
+    // in batch order. Throws BatchCancelled.
+    void evaluate(const double* xs, std::size_t n, double* out) {
+        const auto f = evaluate_objectives(*engine, metrics, std::span(xs, n * dim), n);
         for (std::size_t i = 0; i < n; ++i) {
             out[2 * i] = f[i][0];
             out[2 * i + 1] = f[i][1];
@@ -54,72 +38,14 @@ struct Context {
                 ++penalised;
                 continue;
             }
-            const auto row = xs.begin() + static_cast<std::ptrdiff_t>(i * dim);
-            add_to_archive(
-                archive, {std::vector<double>(row, row + static_cast<std::ptrdiff_t>(dim)), f[i]});
+            const double* row = xs + i * dim;
+            add_to_archive(archive, {std::vector<double>(row, row + dim), f[i]});
         }
-        return out;
     }
 };
 
-// The two-objective problem pagmo sees; copies share one Context. Not thread-safe: pagmo never
-// calls it from several threads (the engine is what runs in parallel).
-class MetricsProblem {
-  public:
-    MetricsProblem() = default;
-    MetricsProblem(std::shared_ptr<Context> ctx, vector_double lb, vector_double ub)
-        : ctx_(std::move(ctx)), lb_(std::move(lb)), ub_(std::move(ub)) {}
-
-    vector_double fitness(const vector_double& x) const { return context().evaluate(x); }
-    vector_double batch_fitness(const vector_double& xs) const { return context().evaluate(xs); }
-    bool has_batch_fitness() const { return true; }
-    vector_double::size_type get_nobj() const { return 2; }
-    std::pair<vector_double, vector_double> get_bounds() const { return {lb_, ub_}; }
-    pagmo::thread_safety get_thread_safety() const { return pagmo::thread_safety::none; }
-    std::string get_name() const { return "pendulum-tuner metrics"; }
-
-  private:
-    Context& context() const {
-        if (!ctx_) throw std::logic_error("pareto: a problem without a context");
-        return *ctx_;
-    }
-    std::shared_ptr<Context> ctx_;
-    vector_double lb_, ub_;
-};
-
-// NSGA-II's batch evaluator: each generation's offspring go to the engine as one batch.
-struct MetricsBfe {
-    vector_double operator()(const pagmo::problem& p, const vector_double& xs) const {
-        const auto* udp = p.extract<MetricsProblem>();
-        if (!udp) throw std::logic_error("pareto: bfe on a foreign problem");
-        return udp->batch_fitness(xs);
-    }
-    pagmo::thread_safety get_thread_safety() const { return pagmo::thread_safety::none; }
-    std::string get_name() const { return "pendulum-tuner metrics bfe"; }
-};
-
-// MOEA/D's neighbourhood: pagmo's default of 20, fewer for a small population.
-std::size_t moead_neighbours(std::size_t population) {
-    return std::min<std::size_t>(20, population - 1);
-}
-
-pagmo::algorithm make_algorithm(const std::string& algo, std::size_t population, unsigned seed) {
-    pagmo::algorithm a;
-    if (algo == "nsga2") {
-        // pagmo's defaults: crossover 0.95 (SBX, eta 10), mutation 0.01 (polynomial, eta 50).
-        pagmo::nsga2 n(1u, 0.95, 10., 0.01, 50., seed);
-        n.set_bfe(pagmo::bfe{MetricsBfe{}});
-        a = pagmo::algorithm{n};
-    } else if (algo == "moead") {
-        // pagmo's defaults: grid weights, Tchebycheff decomposition, DE CR 1, F 0.5.
-        a = pagmo::algorithm{pagmo::moead(1u, "grid", "tchebycheff", moead_neighbours(population),
-                                          1.0, 0.5, 20., 0.9, 2u, true, seed)};
-    } else {
-        throw std::invalid_argument(fmt::format("unknown algorithm '{}'", algo));
-    }
-    a.set_verbosity(0);
-    return a;
-}
+// ParetoHost::before_generation's reasons.
+enum Stop : int { go_on = 0, signal = 1, time_limit = 2 };
 
 }  // namespace
 
@@ -195,6 +121,9 @@ ParetoResult run_pareto(const ParetoRequest& req, const std::atomic<bool>* cance
         throw std::invalid_argument(fmt::format("unknown algorithm '{}'", req.algo));
     if (const auto why = population_problem(req.algo, req.population); !why.empty())
         throw std::invalid_argument(why);
+    // pagmo's part of the search is in the plug-in: loaded here, before any work (a missing
+    // plug-in is one line, exit 1).
+    const opt::pagmo_plugin::Api& plugin = opt::pagmo_plugin_api("tuner pareto");
     const auto start = std::chrono::steady_clock::now();
     const auto elapsed = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -205,62 +134,79 @@ ParetoResult run_pareto(const ParetoRequest& req, const std::atomic<bool>* cance
     if (req.lower.size() != dim || req.upper.size() != dim)
         throw std::invalid_argument("pareto: bounds of the wrong dimension");
 
-    auto ctx = std::make_shared<Context>();
-    ctx->engine = &engine;
-    ctx->metrics = req.metrics;
-    ctx->dim = dim;
-    const pagmo::problem prob{MetricsProblem(ctx, req.lower, req.upper)};
+    Context ctx;
+    ctx.engine = &engine;
+    ctx.metrics = req.metrics;
+    ctx.dim = dim;
 
     ParetoResult res;
     res.stopped = "generations";
     const auto finish = [&] {
-        res.front = ctx->archive;
+        res.front = ctx.archive;
         std::sort(res.front.begin(), res.front.end(),
                   [](const ParetoPoint& a, const ParetoPoint& b) { return a.f[0] < b.f[0]; });
         res.knee = knee_index(res.front);
         res.evaluations = engine.evaluations();
-        res.penalised = ctx->penalised;
+        res.penalised = ctx.penalised;
         res.wall_time_s = elapsed();
         return res;
     };
-    const auto signalled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
 
     // The initial population: uniform in the box, one batch.
     opt::Rng points(req.seed ^ 0xD1B54A32D192ED03ULL);
-    vector_double x(req.population * dim);
+    std::vector<double> x(req.population * dim);
     for (std::size_t i = 0; i < req.population; ++i)
         for (std::size_t j = 0; j < dim; ++j)
             x[i * dim + j] = points.uniform(req.lower[j], req.upper[j]);
     const auto seed = static_cast<unsigned>(opt::Rng(req.seed * 0x100000001B3ULL).next() >> 32);
-    pagmo::population pop(prob, 0u, seed);
+    std::vector<double> f(2 * req.population);
     try {
-        const vector_double f = ctx->evaluate(x);
-        for (std::size_t i = 0; i < req.population; ++i)
-            pop.push_back(vector_double(x.begin() + static_cast<std::ptrdiff_t>(i * dim),
-                                        x.begin() + static_cast<std::ptrdiff_t>((i + 1) * dim)),
-                          vector_double{f[2 * i], f[2 * i + 1]});
-    } catch (const StopRun&) {
+        ctx.evaluate(x.data(), req.population, f.data());
+    } catch (const BatchCancelled&) {
         res.stopped = "signal";
         return finish();
     }
-    pagmo::algorithm algo = make_algorithm(req.algo, req.population, seed);
-    for (std::uint64_t g = 0; g < req.generations; ++g) {
-        if (signalled()) {
-            res.stopped = "signal";
-            break;
-        }
-        if (req.time_limit_s && elapsed() >= *req.time_limit_s) {
-            res.stopped = "time limit";
-            break;
-        }
+
+    struct Host {
+        Context* ctx;
+        const std::atomic<bool>* cancel;
+        std::optional<double> time_limit_s;
+        std::chrono::steady_clock::time_point start;
+    } host_state{&ctx, cancel, req.time_limit_s, start};
+    opt::pagmo_plugin::ParetoHost host;
+    host.self = &host_state;
+    host.evaluate = [](void* self, const double* xs, std::size_t n, double* out) -> int {
+        auto& h = *static_cast<Host*>(self);
         try {
-            pop = algo.evolve(pop);
-        } catch (const StopRun&) {
-            res.stopped = "signal";
-            break;
+            h.ctx->evaluate(xs, n, out);
+            return 0;
+        } catch (const BatchCancelled&) {
+            return 1;
+        } catch (...) {
+            h.ctx->failure = std::current_exception();
+            return 2;
         }
-        res.generations = g + 1;
-    }
+    };
+    host.before_generation = [](void* self, std::uint64_t) -> int {
+        auto& h = *static_cast<Host*>(self);
+        if (h.cancel && h.cancel->load(std::memory_order_relaxed)) return Stop::signal;
+        const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - h.start;
+        if (h.time_limit_s && elapsed.count() >= *h.time_limit_s) return Stop::time_limit;
+        return Stop::go_on;
+    };
+    const opt::pagmo_plugin::ParetoRun run{req.algo.c_str(), req.population,   dim,
+                                           req.lower.data(), req.upper.data(), x.data(),
+                                           f.data(),         req.generations,  seed};
+    opt::pagmo_plugin::ParetoOutcome outcome{};
+    char message[512] = "";
+    const int rc = plugin.run_pareto(&run, &host, &outcome, message, sizeof message);
+    if (rc == opt::pagmo_plugin::host_threw && ctx.failure) std::rethrow_exception(ctx.failure);
+    if (rc != opt::pagmo_plugin::done) throw std::runtime_error(message);
+    res.generations = outcome.generations;
+    if (outcome.stopped == Stop::time_limit)
+        res.stopped = "time limit";
+    else if (outcome.stopped != Stop::go_on)
+        res.stopped = "signal";
     return finish();
 }
 

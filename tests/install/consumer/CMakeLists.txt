@@ -17,3 +17,8 @@ endforeach()
 
 add_executable(consumer consumer.cpp)
 target_link_libraries(consumer PRIVATE pendulum_tuner::core pendulum_tuner::optimizers)
+# The pagmo plug-in's place in the (possibly moved) install, from the package.
+if(NOT EXISTS "${pendulum_tuner_PAGMO_PLUGIN}")
+  message(FATAL_ERROR "pendulum_tuner_PAGMO_PLUGIN: no file ${pendulum_tuner_PAGMO_PLUGIN}")
+endif()
+target_compile_definitions(consumer PRIVATE PAGMO_PLUGIN="${pendulum_tuner_PAGMO_PLUGIN}")

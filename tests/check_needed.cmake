@@ -1,0 +1,32 @@
+# ctest's no_pagmo_needed (cmake -P): `readelf -d` of every file in WITHOUT must have no NEEDED
+# entry for libpagmo or libboost_serialization, and WITH (the plug-in) must have libpagmo.
+# Inputs: READELF, WITHOUT (a list), WITH.
+cmake_minimum_required(VERSION 3.25)
+
+function(needed_of file out)
+  execute_process(COMMAND ${READELF} -d ${file} RESULT_VARIABLE rc OUTPUT_VARIABLE text
+                  ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "readelf -d ${file} failed (${rc}): ${err}")
+  endif()
+  string(REGEX MATCHALL "\\(NEEDED\\)[^\n]*\\[[^]]*\\]" lines "${text}")
+  set(${out} "${lines}" PARENT_SCOPE)
+endfunction()
+
+foreach(file IN LISTS WITHOUT)
+  needed_of(${file} needed)
+  if(NOT needed)
+    message(FATAL_ERROR "${file}: no NEEDED entry at all (not a dynamic ELF file?)")
+  endif()
+  foreach(line IN LISTS needed)
+    if(line MATCHES "libpagmo|libboost_serialization")
+      message(FATAL_ERROR "${file} needs pagmo: ${line}")
+    endif()
+  endforeach()
+  message(STATUS "${file}: no pagmo among ${needed}")
+endforeach()
+needed_of(${WITH} needed)
+if(NOT needed MATCHES "libpagmo")
+  message(FATAL_ERROR "${WITH} (the plug-in) does not need libpagmo: ${needed}")
+endif()
+message(STATUS "${WITH}: ${needed}")
