@@ -5,9 +5,16 @@
 // Run: build/bin/rollout_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
+#include <tbb/global_control.h>
 #include <tbb/info.h>
 
 #include <algorithm>
+#include <cmath>
+#include <pagmo/algorithms/pso_gen.hpp>
+#include <pagmo/batch_evaluators/thread_bfe.hpp>
+#include <pagmo/bfe.hpp>
+#include <pagmo/population.hpp>
+#include <pagmo/problem.hpp>
 
 #include "apps/check/robustness.hpp"
 #include "core/batch_rollout.hpp"
@@ -179,6 +186,48 @@ void BM_PsoEarlyStop(benchmark::State& state, const char* scenario, const char* 
     state.counters["threads"] = threads;
 }
 
+// pagmo2's own generational PSO on the realistic job (issue 18 item 3c: "≥ 10× pagmo2 in one
+// run"), beside BM_PsoEarlyStop/hardware_robust_astsmc (the project's `pso:paper`, what
+// `tuner --algo pso --controller astsmc --scenario hardware-robust.json` runs): pagmo's
+// `pso_gen` (Clerc's constriction, ring topology) with a `thread_bfe` on Arg threads (TBB's
+// global limit), 30 particles, the initial swarm plus 99 generations = the same 3000
+// evaluations, each the project's scalar rollout cost of hardware-robust/astsmc
+// (evaluate_scenario: the nominal plant and the 7 variants in turn, penalty for a divergence).
+// This binary links libpagmo itself; the programs load it from the plug-in.
+struct ScalarScenarioProblem {
+    const Scenario* scenario = nullptr;
+    ControllerKind kind{};
+    pagmo::vector_double fitness(const pagmo::vector_double& x) const {
+        const auto cost = evaluate_scenario(*scenario, kind, x).cost;
+        return {cost && std::isfinite(*cost) ? *cost : CostEngine::kDivergencePenalty};
+    }
+    std::pair<pagmo::vector_double, pagmo::vector_double> get_bounds() const {
+        return {controller_info(kind).lower, controller_info(kind).upper};
+    }
+    // Pure: reads the scenario only, so thread_bfe may call it from every thread at once.
+    pagmo::thread_safety get_thread_safety() const { return pagmo::thread_safety::constant; }
+};
+
+void BM_PagmoPsoGenRealistic(benchmark::State& state) {
+    const int threads = static_cast<int>(state.range(0));
+    const tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<std::size_t>(threads));
+    const Scenario s = scenario_named("hardware-robust", SimulationMode::zoh);
+    const pagmo::problem prob{ScalarScenarioProblem{&s, controller_kind("astsmc")}};
+    double evaluations = 0;
+    for (auto _ : state) {
+        const pagmo::bfe bfe{pagmo::thread_bfe{}};
+        pagmo::population pop(prob, bfe, 30, 1u);
+        pagmo::pso_gen algo(99, 0.7298, 2.05, 2.05, 0.5, 5, 2, 4, false, 1u);
+        algo.set_bfe(bfe);
+        pop = algo.evolve(pop);
+        benchmark::DoNotOptimize(pop.champion_f());
+        evaluations += static_cast<double>(pop.get_problem().get_fevals());
+    }
+    state.counters["evaluations"] = evaluations / static_cast<double>(state.iterations());
+    state.counters["threads"] = threads;
+}
+
 // The PSO's own work per iteration: a free objective, so only the swarm update is timed.
 void BM_PsoOverheadPerIteration(benchmark::State& state) {
     opt::Problem p;
@@ -273,6 +322,9 @@ BENCHMARK_CAPTURE(BM_PsoEarlyStop, hardware_robust_astsmc, "hardware-robust", "a
     ->Apply(early_stop_args)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
+// Beside BM_PsoEarlyStop in one run, e.g. --benchmark_filter=
+// 'hardware_robust_astsmc/early:1/threads:./every:32/|BM_PagmoPsoGen'
+BENCHMARK(BM_PagmoPsoGenRealistic)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoOverheadPerIteration)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_EngineBatch30)->Arg(10)->Arg(5000)->Unit(benchmark::kMicrosecond);
 
