@@ -46,7 +46,8 @@ struct Backstepping {
     PENDULUM_SIMD_INLINE static Output<L> law(const RolloutSetup& setup, const Coefficients<L>& k,
                                               const State<L>&, const Measurement<L>& m,
                                               const RefSample& r) {
-        const SlidingTerms<L> t = sliding_terms<L>(setup, k.c1, m, r);
+        SlidingTerms<L> t;
+        sliding_terms<L>(setup, k.c1, m, r, t);
         return {setup.J_over_km * (t.a + t.e + k.c2 * t.s), t.s};
     }
     template <class L>

@@ -64,14 +64,13 @@ struct SlidingTerms {
 };
 
 template <class L>
-PENDULUM_SIMD_INLINE SlidingTerms<L> sliding_terms(const RolloutSetup& setup, typename L::D c,
-                                                   const Measurement<L>& m, const RefSample& r) {
-    using D = typename L::D;
-    const D e = r.th - m.theta;
-    const D edot = r.thd - m.omega;
-    const D s = edot + c * e;
-    const D a = r.thdd + setup.C_over_J * m.omega + setup.mdg_over_J * m.sin_theta + c * edot;
-    return {e, edot, s, a};
+PENDULUM_SIMD_INLINE void sliding_terms(const RolloutSetup& setup, typename L::D c,
+                                        const Measurement<L>& m, const RefSample& r,
+                                        SlidingTerms<L>& t) {
+    t.e = r.th - m.theta;
+    t.edot = r.thd - m.omega;
+    t.s = t.edot + c * t.e;
+    t.a = r.thdd + setup.C_over_J * m.omega + setup.mdg_over_J * m.sin_theta + c * t.edot;
 }
 
 // Law::needs_sine if the law states it, else true.

@@ -42,7 +42,8 @@ struct Smc {
     PENDULUM_SIMD_INLINE static Output<L> law(const RolloutSetup& setup, const Coefficients<L>& k,
                                               const State<L>&, const Measurement<L>& m,
                                               const RefSample& r) {
-        const SlidingTerms<L> t = sliding_terms<L>(setup, k.c, m, r);
+        SlidingTerms<L> t;
+        sliding_terms<L>(setup, k.c, m, r, t);
         return {setup.J_over_km * (t.a + k.k * sgn<L>(t.s)), t.s};
     }
     template <class L>

@@ -43,7 +43,8 @@ struct Stsmc {
     PENDULUM_SIMD_INLINE static Output<L> law(const RolloutSetup& setup, const Coefficients<L>& k,
                                               const State<L>& x, const Measurement<L>& m,
                                               const RefSample& r) {
-        const SlidingTerms<L> t = sliding_terms<L>(setup, k.c, m, r);
+        SlidingTerms<L> t;
+        sliding_terms<L>(setup, k.c, m, r, t);
         const typename L::D v = t.a + k.k1 * L::sqrt(abs<L>(t.s)) * sgn<L>(t.s) + k.k2 * x.v[Z];
         return {setup.J_over_km * v, t.s};
     }
