@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 #include "core/batch_kernel.hpp"
@@ -104,7 +105,27 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
     slots.reserve(per_plant.size());
     jobs.reserve(per_plant.size());
     const bool early = !thresholds.empty() && abandoned;
-    for (std::size_t k = begin; k < end; ++k) {
+    const std::size_t width = static_cast<std::size_t>(batch_width(simd_target_));
+    // Early stop's lockstep (docs/optimisation.md §9): a group runs until its last lane is done,
+    // so the vectors are grouped by where each one's jobs ended in the previous batch with
+    // thresholds (a PSO sends particle i at index i every iteration), the longest first.
+    // Only when no vector can straddle two groups (whole batch, width a multiple of the plant
+    // count): a vector's lanes then meet the same bound at the same samples in any group, and
+    // each job's result goes to its own slot, so only the order of the work changes.
+    const bool regroup = early && begin == 0 && end == count * variants && width % variants == 0;
+    std::vector<std::size_t> order(count);
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::vector<std::int64_t> vector_stop;
+    if (regroup) {
+        vector_stop.assign(count, 0);
+        std::lock_guard lock(stop_hint_mutex_);
+        if (stop_hint_.size() == count)
+            std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+                return stop_hint_[a] > stop_hint_[b];
+            });
+    }
+    for (std::size_t ki = begin; ki < end; ++ki) {
+        const std::size_t k = regroup ? order[ki / variants] * variants + ki % variants : ki;
         const auto g = gains.subspan(k / variants * dimension_, dimension_);
         if (!all_finite(g)) continue;
         slots.push_back(k - begin);
@@ -136,7 +157,6 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
     // batch_width jobs per kernel call, in lockstep (core/batch_rollout.hpp), in either mode,
     // summing only the cost's metrics; a job's result does not depend on its group (nor on the
     // lane width: the one-lane kernel gives the same bits), so the grouping changes no bit.
-    const std::size_t width = static_cast<std::size_t>(batch_width(simd_target_));
     const MetricMask wanted = cost_metrics(scenario_);
     const auto run_group = [&](std::size_t group) {
         const std::size_t first = group * width;
@@ -159,20 +179,29 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
         std::uint64_t steps = 0;
         for (std::size_t j = 0; j < group_jobs.size(); ++j) {
             const RolloutResult& r = results[j];
+            std::int64_t ended = N;
             if (r.diverged) {
-                steps += static_cast<std::uint64_t>(r.diverged_at);
+                ended = r.diverged_at;
             } else if (r.abandoned_at >= 0) {
-                steps += static_cast<std::uint64_t>(r.abandoned_at);
+                ended = r.abandoned_at;
                 (*abandoned)[slots[first + j]] = 1;
             } else {
-                steps += static_cast<std::uint64_t>(N);
                 per_plant[slots[first + j]] = weighted_cost(scenario_, r.metrics);
+            }
+            steps += static_cast<std::uint64_t>(ended);
+            if (regroup) {  // a vector's jobs are all in this group: no other task writes here
+                std::int64_t& v = vector_stop[job_vector[first + j]];
+                v = std::max(v, ended);
             }
         }
         particle_steps_.fetch_add(steps, std::memory_order_relaxed);
     };
     const std::size_t groups = (jobs.size() + width - 1) / width;
     run_groups(*arena_, cancel_, groups, run_group);
+    if (regroup) {
+        std::lock_guard lock(stop_hint_mutex_);
+        stop_hint_ = std::move(vector_stop);
+    }
     return per_plant;
 }
 

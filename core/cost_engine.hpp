@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <vector>
@@ -139,6 +140,11 @@ class CostEngine {
     bool early_stop_ = true;
     std::int64_t early_stop_every_ = kEarlyStopEvery;
     const std::atomic<bool>* cancel_ = nullptr;
+    // Per gain vector of the last batch with thresholds, the sample where its last job ended
+    // (done, diverged or abandoned): the next such batch of the same size groups its vectors by
+    // it (plant_jobs). Only the order of the work depends on it, never a result.
+    std::mutex stop_hint_mutex_;
+    std::vector<std::int64_t> stop_hint_;
 };
 
 }  // namespace pendulum

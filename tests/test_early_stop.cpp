@@ -255,3 +255,45 @@ TEST(EarlyStopPso, SameStopOnTargetPartialBatchAndContinuous) {
     expect_same_run(cont, "astsmc", "pso", 4, 2, 240, std::nullopt, &abandoned);
     EXPECT_GT(abandoned, 0u);
 }
+
+// The engine groups the vectors of a batch with thresholds by where each ended in the previous
+// one (CostEngine::plant_jobs): a batch evaluated after another (so in a new order) gives the
+// same bits, abandoned set and particle-steps as the same batch on a fresh engine (no previous
+// batch: the natural order), with 1 and 2 threads, on 8 plants (hardware-robust) and 1.
+TEST(EarlyStop, RegroupingByThePreviousBatchChangesNoResult) {
+    for (const char* name : {"hardware-robust", "paper-load"}) {
+        for (int threads : {1, 2}) {
+            SCOPED_TRACE(std::string(name) + " threads " + std::to_string(threads));
+            const Scenario s = load(name);
+            const ControllerKind kind = controller_kind("astsmc");
+            const std::size_t n = 30;
+            const auto first = random_gains(kind, n, 5), second = random_gains(kind, n, 6);
+            CostEngine exact(s, kind, threads);
+            exact.set_early_stop(false);
+            std::vector<double> c(n);
+            exact.evaluate(second, c);
+            // Thresholds that abandon some vectors early and some late: the exact costs scaled
+            // by factors from 0.05 to 1.5 (some never abandoned).
+            std::vector<double> thr(n);
+            for (std::size_t i = 0; i < n; ++i) thr[i] = c[i] * (0.05 + 1.45 * ((i * 7) % n) / n);
+
+            CostEngine fresh(s, kind, threads);
+            std::vector<double> f_fresh(n);
+            fresh.evaluate(second, thr, f_fresh);
+
+            CostEngine warm(s, kind, threads);
+            std::vector<double> f_first(n), f_warm(n), thr_first(n);
+            for (std::size_t i = 0; i < n; ++i) thr_first[i] = (i % 3 == 0) ? 0.0 : HUGE_VAL;
+            warm.evaluate(first, thr_first, f_first);  // vectors 0, 3, 6, ... stop at once
+            const std::uint64_t steps_before = warm.particle_steps();
+            const std::uint64_t abandoned_before = warm.abandoned();
+            warm.evaluate(second, thr, f_warm);
+            for (std::size_t i = 0; i < n; ++i)
+                EXPECT_TRUE(same_bits(f_fresh[i], f_warm[i]))
+                    << i << ": " << f_fresh[i] << " vs " << f_warm[i];
+            EXPECT_EQ(warm.particle_steps() - steps_before, fresh.particle_steps());
+            EXPECT_EQ(warm.abandoned() - abandoned_before, fresh.abandoned());
+            EXPECT_GT(fresh.abandoned(), 0u);  // the thresholds did abandon some
+        }
+    }
+}
