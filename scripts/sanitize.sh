@@ -12,8 +12,16 @@
 #
 # Left out of the sanitizer passes (they run in the normal build): the pure-Python model reference
 # check (label "reference": hundreds of simulate runs, it tests numbers, not memory) and the
-# headless-browser dashboard test (Chromium, minutes under a sanitizer). Extra ctest arguments can
-# be given in SANITIZE_CTEST_ARGS, e.g. SANITIZE_CTEST_ARGS="-R CliSignals".
+# headless-browser dashboard test (Chromium, minutes under a sanitizer).
+#
+# The GoogleTest binaries run as shards (run_shards below): each of unit_tests and e2e_tests as
+# $(nproc) processes at once, each running its share of the tests (GTEST_TOTAL_SHARDS), instead of
+# ctest's one process per test; an ASan binary takes about 0.3 s of CPU to start, 600 times. The
+# tests are written to run side by side (ctest -j runs them so in every build). A test that fails
+# or crashes fails its shard and the pass; the shards' test counts must add up to what the filter
+# lists, so no test is silently lost. SANITIZE_CTEST_ARGS runs ctest instead, one process per
+# test, with those extra arguments, e.g. SANITIZE_CTEST_ARGS="-R CliSignals" (a crash then takes
+# down only its own test, and ctest's per-test timeout applies).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -29,6 +37,58 @@ extra_ctest=(${SANITIZE_CTEST_ARGS:-})
 exclude_tests='^(spec_reference_crosscheck|serve_dashboard_browser)$'
 
 elapsed() { echo "$(( $(date +%s) - $1 ))"; }
+
+# run_shards DIR LIMIT FILTER: the tests of DIR's GoogleTest binaries (bin/unit_tests,
+# bin/e2e_tests) that match the GoogleTest FILTER, each binary split into $shards shards
+# (GoogleTest deals the tests out by their index), run from DIR/tests (ctest's working directory
+# for them) by a pool of $pool processes at a time, the sanitizer's environment inherited; LIMIT
+# seconds for each shard. More shards than processes, so that a shard that holds the slow tests
+# does not leave the other cores idle at the end. Then any other ctest test of DIR that is not
+# excluded (none today).
+run_shards() {
+  local dir limit="$2" filter="$3" bin i rc failed=0 expected=0 ran=0 n k shards pool log
+  shards=$((4 * jobs))
+  pool="$jobs"
+  local tasks=()
+  rm -f "$1"/shard-*.log "$1"/shard-*.log.rc
+  dir="$(cd "$1" && pwd)"
+  for bin in "$dir/bin/unit_tests" "$dir/bin/e2e_tests"; do
+    [ -x "$bin" ] || continue
+    n=$("$bin" --gtest_list_tests --gtest_filter="$filter" | grep -c '^  ' || true)
+    expected=$((expected + n))
+    for ((i = 0; i < shards; ++i)); do tasks+=("$bin $i"); done
+  done
+  # One line per shard, "BINARY INDEX"; each writes DIR/shard-NAME-INDEX.log and its exit code
+  # to .rc beside it.
+  printf '%s\n' "${tasks[@]}" |
+    SHARD_DIR="$dir" SHARD_TOTAL="$shards" SHARD_LIMIT="$limit" SHARD_FILTER="$filter" \
+    xargs -P "$pool" -L 1 bash -c '
+      log="$SHARD_DIR/shard-$(basename "$1")-$2.log"
+      rc=0
+      (cd "$SHARD_DIR/tests" && GTEST_TOTAL_SHARDS="$SHARD_TOTAL" GTEST_SHARD_INDEX="$2" \
+        exec timeout --kill-after=20 "$SHARD_LIMIT" "$1" --gtest_filter="$SHARD_FILTER") >"$log" 2>&1 || rc=$?
+      echo "$rc" >"$log.rc"' _ || true
+  for i in "${!tasks[@]}"; do
+    bin="${tasks[$i]% *}"
+    log="$dir/shard-$(basename "$bin")-${tasks[$i]##* }.log"
+    rc="$(cat "$log.rc" 2>/dev/null || echo "not run")"
+    k=$(sed -n 's/^\[==========\] \([0-9]*\) tests\? from .* ran\..*/\1/p' "$log" 2>/dev/null | tail -1)
+    ran=$((ran + ${k:-0}))
+    if [ "$rc" != 0 ]; then
+      failed=1
+      echo "sanitize: $log failed (exit $rc$([ "$rc" = 124 ] && echo ": time limit ${limit} s")); its output:" >&2
+      grep -v '^\[ \(RUN\|      OK\) ' "$log" | tail -200 >&2 || true
+    fi
+  done
+  [ "$failed" -eq 0 ] || return 1
+  if [ "$expected" -eq 0 ] || [ "$ran" -ne "$expected" ]; then
+    echo "sanitize: the shards ran $ran tests, the filter lists $expected" >&2
+    return 1
+  fi
+  echo "sanitize: $dir: $ran tests passed in ${#tasks[@]} shards, $pool at a time"
+  ctest --test-dir "$dir" --output-on-failure --no-tests=ignore -j"$jobs" --timeout 900 \
+    -E "$exclude_tests" -LE 'reference|unit|e2e'
+}
 
 # The end-to-end tests bound every wait for a child program (tests/e2e_support.hpp: 120 s for a
 # run, 60 s for a signalled program to stop, the serve harness's polls). Under a sanitizer the
@@ -126,8 +186,12 @@ run_asan() {
   export TUNER_TEST_TIMEOUT_SCALE="$asan_timeout_scale"
   echo "sanitize: build-asan: running the test suite (ASAN_OPTIONS=$ASAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   local TIMEFORMAT="sanitize: build-asan tests ran in %0R s (CPU %0U s user + %0S s sys)"
-  time ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -LE reference \
-    "${extra_ctest[@]}"
+  if [ ${#extra_ctest[@]} -gt 0 ]; then
+    time ctest --test-dir build-asan --output-on-failure -j"$jobs" --timeout 900 -E "$exclude_tests" -LE reference \
+      "${extra_ctest[@]}"
+  else
+    time run_shards build-asan 1800 '*'
+  fi
   echo "sanitize: asan pass clean in $(elapsed "$t0") s"
 }
 
@@ -248,8 +312,16 @@ run_tsan() {
   export TUNER_TEST_TIMEOUT_SCALE="$tsan_timeout_scale"
   echo "sanitize: build-tsan: running the threaded tests (TSAN_OPTIONS=$TSAN_OPTIONS, TUNER_TEST_TIMEOUT_SCALE=$TUNER_TEST_TIMEOUT_SCALE)"
   local TIMEFORMAT="sanitize: build-tsan tests ran in %0R s (CPU %0U s user + %0S s sys)"
-  time ctest --test-dir build-tsan --output-on-failure --no-tests=error -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
-    "${extra_ctest[@]}"
+  if [ ${#extra_ctest[@]} -gt 0 ]; then
+    time ctest --test-dir build-tsan --output-on-failure --no-tests=error -j"$jobs" --timeout 900 -E "$exclude_tests" -R "$threaded" \
+      "${extra_ctest[@]}"
+  else
+    # The same selection as a GoogleTest filter: SUITE.* for each suite, and the three ServeStore
+    # tests by the start of their names.
+    local filter
+    filter="$(echo "$suites" | sed 's/|/.*:/g').*:ServeStore.AStoreFailure*:ServeStore.AnEndTheStore*:ServeStore.OneEventStream*"
+    time run_shards build-tsan 1800 "$filter"
+  fi
   echo "sanitize: tsan pass clean in $(elapsed "$t0") s"
 }
 
