@@ -122,8 +122,13 @@ const std::vector<std::string> kAlgorithms = {
     "pagmo:cmaes>nlopt:LN_BOBYQA",
 };
 
-TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreads) {
-    for (const auto& algo : kAlgorithms) {
+// Every algorithm of kAlgorithms, dealt to four tests (the k-th takes every fourth name from k),
+// so that test runs in parallel (ctest -j, the sanitizer passes' shards) share them out: it is the
+// longest unit test otherwise (34 s under ASan).
+void same_history_whatever_the_threads(std::size_t part) {
+    ASSERT_GE(kAlgorithms.size(), 4u);
+    for (std::size_t i = part; i < kAlgorithms.size(); i += 4) {
+        const std::string& algo = kAlgorithms[i];
         SCOPED_TRACE(algo);
         const std::uint64_t budget = algo.find("NEWUOA") != std::string::npos ? 300 : 900;
         const opt::Result a = run(algo, 1, 42, budget);
@@ -145,6 +150,19 @@ TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreads) {
             expect_identical(a, d);
         }
     }
+}
+
+TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreadsPart1) {
+    same_history_whatever_the_threads(0);
+}
+TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreadsPart2) {
+    same_history_whatever_the_threads(1);
+}
+TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreadsPart3) {
+    same_history_whatever_the_threads(2);
+}
+TEST(OptDeterminism, SameSeedSameHistoryWhateverTheThreadsPart4) {
+    same_history_whatever_the_threads(3);
 }
 
 TEST(OptDeterminism, AnotherRunInBetweenDoesNotLeakState) {
