@@ -27,13 +27,19 @@ constexpr int kWidth = PENDULUM_BATCH_WIDTH;
 static_assert(kWidth >= 1 && kWidth <= kMaxBatchWidth, "PENDULUM_BATCH_WIDTH above kMaxBatchWidth");
 using L = simd::Lanes<kWidth>;
 
+// continuous mode's stage 1 before the loop over stages 2-4 (core/rollout_kernel.hpp) where a
+// register holds 2 or 4 doubles (generic, AVX2): measured there 0-10% less time per particle-step
+// than one loop over the four stages, depending on the law; with AVX-512's 32 registers of 8
+// doubles the one loop is 2-9% faster (README, "Continuous mode beside zoh").
+constexpr bool kPeelFirstStage = simd::kNativeWidth < 8;
+
 // Every law of the registry, in both modes (and zoh with a sensor), from one template each.
 void rollout(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
              LaneOutcome* out, double* ring, const EarlyStop* early) {
     simd::visit_law(kind, [&]<class Law>() {
         const simd::NoSampleObserver none;
         if (setup.continuous)
-            simd::rollout_continuous<L, Law>(setup, lanes, out, none, early);
+            simd::rollout_continuous<L, Law, kPeelFirstStage>(setup, lanes, out, none, early);
         else if (setup.sensed)
             simd::rollout_zoh<L, Law, true>(setup, lanes, out, ring, none, early);
         else

@@ -378,12 +378,15 @@ PENDULUM_SIMD_INLINE void continuous_stage(const RolloutSetup& setup, const Lane
 // at every stage from that stage's state and time; the sample u_k of the metrics is u at
 // (x_k, t_k). Lockstep, divergence and parking as in zoh.
 //
-// The four stages run as one loop over a single inlined copy of the stage, and the weighted sum
+// The stages run as a loop over a single inlined copy of the stage, and the weighted sum
 // k1 + 2·k2 + 2·k3 + k4 is accumulated as the stages come, ((k1 + 2·k2) + 2·k3) + 1·k4: the same
 // operations in the same order as the written sum (1·k4 is k4 exactly), so the same bits. Four
 // inlined copies of a law with states made GCC 12 keep ~100 KB of the step's values on the stack
-// (4-5x the zoh time per particle-step); one copy keeps them in registers.
-template <class L, class Law, class Observer = NoSampleObserver>
+// (4-5x the zoh time per particle-step); one copy keeps them in registers. PeelFirstStage: stage
+// 1 (with the sample's metrics and checks) runs before a loop over stages 2-4, two copies of the
+// stage in all; else one loop over all four. Which is faster depends on the target's registers
+// (core/batch_kernel.cpp chooses; the bits are the same either way).
+template <class L, class Law, bool PeelFirstStage = false, class Observer = NoSampleObserver>
 void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* out,
                         Observer&& observe = {}, const EarlyStop* early = nullptr) {
     using D = typename L::D;
@@ -414,20 +417,11 @@ void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOu
                 park_finished<L>(left, k, out, diverged, abandoned, th, om, x, x0, theta0, omega0);
             if (L::all(done)) break;
         }
-        // the stage's state, and the running weighted sums of the derivatives
-        D th_s = th, om_s = om, sum_t = om, sum_w = om;
-        State x_s = x, sum_x = x;
-        bool last = false;
         Stage<L, Law> st;
-#pragma GCC unroll 1
-        for (int s = 0; s < 4; ++s) {
-            if (s > 0) {  // (θ, θ̇, x) + step[s]·(the previous stage's derivatives)
-                th_s = th + step[s] * th_s;
-                om_s = om + step[s] * om_s;
-                x_s = advance<L>(x, step[s], x_s);
-            }
-            continuous_stage<L, Law>(setup, p, kc, t + offset[s], th_s, om_s, x_s, st);
-            if (s == 0) {
+        if constexpr (PeelFirstStage) {
+            // stage 1, at (x_k, t_k): sample k's u, the metrics and the checks
+            continuous_stage<L, Law>(setup, p, kc, t, th, om, x, st);
+            {
                 const D e = st.r.th - th;
                 metrics.add(k, t, th, st.r.th, e, st.u);
                 if constexpr (kObserves<Observer>)
@@ -438,32 +432,83 @@ void rollout_continuous(const RolloutSetup& setup, const LaneSpec* lanes, LaneOu
                     next_check += early->every;
                     abandoned = abandon_check<L>(*early, metrics, diverged, abandoned);
                     record_abandoned<L>(out, abandoned, k);
-                    if (L::all(L::mask_or(diverged, abandoned))) {
-                        last = true;
-                        break;
-                    }
+                    if (L::all(L::mask_or(diverged, abandoned))) break;
                 }
-                if (k == N) {
-                    last = true;
-                    break;
-                }
-                sum_t = om_s;
-                sum_w = st.omega_dot;
-                sum_x = st.x_dot;
-            } else {
+                if (k == N) break;
+            }
+            // the running weighted sums of the derivatives, and the last stage's derivatives
+            D sum_t = om, sum_w = st.omega_dot;
+            State sum_x = st.x_dot;
+            D d_t = om, d_w = st.omega_dot;
+            State d_x = st.x_dot;
+#pragma GCC unroll 1
+            for (int s = 1; s < 4; ++s) {
+                // (θ, θ̇, x) + step[s]·(the previous stage's derivatives)
+                const D th_s = th + step[s] * d_t;
+                const D om_s = om + step[s] * d_w;
+                const State x_s = advance<L>(x, step[s], d_x);
+                continuous_stage<L, Law>(setup, p, kc, t + offset[s], th_s, om_s, x_s, st);
                 sum_t = sum_t + weight[s] * om_s;
                 sum_w = sum_w + weight[s] * st.omega_dot;
                 sum_x = advance<L>(sum_x, weight[s], st.x_dot);
+                d_t = om_s;
+                d_w = st.omega_dot;
+                d_x = st.x_dot;
             }
-            // the next stage's state advances along this stage's derivatives
-            th_s = om_s;
-            om_s = st.omega_dot;
-            x_s = st.x_dot;
+            th = th + h6 * sum_t;
+            om = om + h6 * sum_w;
+            x = advance<L>(x, h6, sum_x);
+        } else {
+            // the stage's state, and the running weighted sums of the derivatives
+            D th_s = th, om_s = om, sum_t = om, sum_w = om;
+            State x_s = x, sum_x = x;
+            bool last = false;
+#pragma GCC unroll 1
+            for (int s = 0; s < 4; ++s) {
+                if (s > 0) {  // (θ, θ̇, x) + step[s]·(the previous stage's derivatives)
+                    th_s = th + step[s] * th_s;
+                    om_s = om + step[s] * om_s;
+                    x_s = advance<L>(x, step[s], x_s);
+                }
+                continuous_stage<L, Law>(setup, p, kc, t + offset[s], th_s, om_s, x_s, st);
+                if (s == 0) {
+                    const D e = st.r.th - th;
+                    metrics.add(k, t, th, st.r.th, e, st.u);
+                    if constexpr (kObserves<Observer>)
+                        observe_sample<L, Law>(observe, k, t, th, om,
+                                               Measurement<L>{th, om, L::splat(0.0)}, st.r, e, st.u,
+                                               x, st.out);
+                    if (k == next_check) [[unlikely]] {
+                        next_check += early->every;
+                        abandoned = abandon_check<L>(*early, metrics, diverged, abandoned);
+                        record_abandoned<L>(out, abandoned, k);
+                        if (L::all(L::mask_or(diverged, abandoned))) {
+                            last = true;
+                            break;
+                        }
+                    }
+                    if (k == N) {
+                        last = true;
+                        break;
+                    }
+                    sum_t = om_s;
+                    sum_w = st.omega_dot;
+                    sum_x = st.x_dot;
+                } else {
+                    sum_t = sum_t + weight[s] * om_s;
+                    sum_w = sum_w + weight[s] * st.omega_dot;
+                    sum_x = advance<L>(sum_x, weight[s], st.x_dot);
+                }
+                // the next stage's state advances along this stage's derivatives
+                th_s = om_s;
+                om_s = st.omega_dot;
+                x_s = st.x_dot;
+            }
+            if (last) break;
+            th = th + h6 * sum_t;
+            om = om + h6 * sum_w;
+            x = advance<L>(x, h6, sum_x);
         }
-        if (last) break;
-        th = th + h6 * sum_t;
-        om = om + h6 * sum_w;
-        x = advance<L>(x, h6, sum_x);
     }
     for (int i = 0; i < L::width; ++i) {
         out[i].diverged = L::lane(diverged, i);
