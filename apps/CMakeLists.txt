@@ -16,9 +16,24 @@ add_subdirectory(pareto)     # tuner pareto: the trade-off of two metrics, its n
 add_executable(simulate simulate.cpp)
 target_link_libraries(simulate PRIVATE tuner_cli_simulate tuner_plot)
 
+# tuner and tuner-service are one program (tuner.cpp) built twice: tuner-service with the tuning
+# service (tuner serve, submit, status, fetch: cpp-httplib with OpenSSL, and SQLite), tuner
+# without those libraries, whose loading was about 10 ms of every start; tuner hands a service
+# subcommand over to tuner-service beside it (exec). The MPI build keeps one program (a rank
+# that has initialised MPI should not exec).
+set(tuner_libraries tuner_cli_tuner tuner_mpi tuner_reproduce tuner_export tuner_check
+    tuner_pareto)
+add_executable(tuner-service tuner.cpp)
+target_link_libraries(tuner-service PRIVATE ${tuner_libraries} tuner_service)
+target_compile_definitions(tuner-service PRIVATE TUNER_WITH_SERVICE=1)
 add_executable(tuner tuner.cpp)
-target_link_libraries(tuner PRIVATE tuner_cli_tuner tuner_mpi tuner_service tuner_reproduce
-                      tuner_export tuner_check tuner_pareto)
+if(WITH_MPI)
+  target_link_libraries(tuner PRIVATE ${tuner_libraries} tuner_service)
+  target_compile_definitions(tuner PRIVATE TUNER_WITH_SERVICE=1)
+else()
+  target_link_libraries(tuner PRIVATE ${tuner_libraries} tuner_service_options)
+  add_dependencies(tuner tuner-service)
+endif()
 
 add_executable(compare compare.cpp)
 target_link_libraries(compare PRIVATE tuner_cli_compare tuner_mpi tuner_suite)

@@ -4,9 +4,14 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "apps/check/check_cli.hpp"
 #include "apps/cli/tuner_options.hpp"
@@ -253,9 +258,37 @@ int run_tuning_command(const CLI::App& app, const TunerOptions& o, const mpi::Wo
     return signal_exit_code(kExitOk);
 }
 
+#ifndef TUNER_WITH_SERVICE
+// `tuner` itself does not link the service's libraries (cpp-httplib with OpenSSL, brotli and
+// zlib; SQLite): loading them took about 10 ms of every start, a sixth of a tuning run. It parses
+// the service's subcommands like the others (apps/service/serve_options.cpp) and hands a parsed
+// one over to `tuner-service`, the same program built with the service, from the same folder:
+// exec, so the same process (pid, signals, standard streams) runs it with the same arguments.
+[[noreturn]] void run_service_program(const std::vector<std::string>& args,
+                                      const std::string& command) {
+    std::error_code ec;
+    const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    const std::filesystem::path program =
+        (ec ? std::filesystem::path(args.front()).parent_path() : self.parent_path()) /
+        "tuner-service";
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    std::fflush(nullptr);
+    ::execv(program.c_str(), argv.data());
+    const int err = errno;
+    throw std::runtime_error(
+        fmt::format("{}: cannot run {} (the service's program, installed "
+                    "beside tuner): {}",
+                    command, program.string(), std::strerror(err)));
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    [[maybe_unused]] const std::vector<std::string> args(argv,
+                                                         argv + argc);  // before MPI edits argv
     CLI::App app{"Tune controller gains by optimisation (PSO, NLopt) on a pendulum scenario."};
     TunerOptions o;
     add_tuner_options(app, o);
@@ -294,7 +327,12 @@ int main(int argc, char** argv) {
             std::fputs(controllers_listing().c_str(), stdout);
             return kExitOk;
         }
+#ifdef TUNER_WITH_SERVICE
         if (const auto rc = serve::run_service_command(*service)) return *rc;
+#else
+        for (const CLI::App* sub : {service->serve, service->submit, service->status, service->fetch})
+            if (sub->parsed()) run_service_program(args, sub->get_name());
+#endif
         if (const auto rc = exporter::run_export_command(*export_command)) return *rc;
         if (check_options.command->parsed()) {
             install_cancel_handlers();

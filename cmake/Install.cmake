@@ -12,7 +12,7 @@ set(TUNER_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/pendulum_tuner)
 set(TUNER_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/pendulum_tuner)
 set(TUNER_INSTALL_DOCDIR ${CMAKE_INSTALL_DATAROOTDIR}/doc/pendulum-tuner)
 
-install(TARGETS simulate tuner compare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS simulate tuner tuner-service compare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The pagmo plug-in (plugin/CMakeLists.txt installs it) goes to lib/pendulum-tuner/, found from
 # the programs as ../lib/pendulum-tuner/ (optimizers/pagmo_loader.hpp).
 

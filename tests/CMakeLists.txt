@@ -58,7 +58,7 @@ if(E2E_TEST_SOURCES)
   target_link_libraries(e2e_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json fmt::fmt)
   target_compile_definitions(e2e_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TUNER_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-  add_dependencies(e2e_tests simulate tuner compare)
+  add_dependencies(e2e_tests simulate tuner tuner-service compare)
   # A pagmo plug-in of "another build", for tests/e2e_plugin.cpp.
   add_library(fake_pagmo_plugin MODULE fake_pagmo_plugin.cpp)
   target_include_directories(fake_pagmo_plugin PRIVATE ${PROJECT_SOURCE_DIR})
@@ -99,8 +99,8 @@ endif()
 # (the check's positive control).
 find_program(READELF_EXECUTABLE readelf)
 if(READELF_EXECUTABLE)
-  set(tuner_no_pagmo $<TARGET_FILE:tuner> $<TARGET_FILE:compare> $<TARGET_FILE:simulate>
-      $<TARGET_FILE:unit_tests>)
+  set(tuner_no_pagmo $<TARGET_FILE:tuner> $<TARGET_FILE:tuner-service> $<TARGET_FILE:compare>
+      $<TARGET_FILE:simulate> $<TARGET_FILE:unit_tests>)
   if(TARGET e2e_tests)
     list(APPEND tuner_no_pagmo $<TARGET_FILE:e2e_tests>)
   endif()
@@ -112,6 +112,16 @@ if(READELF_EXECUTABLE)
                    "-DWITHOUT=${tuner_no_pagmo}" -DWITH=$<TARGET_FILE:tuner_pagmo>
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/check_needed.cmake)
   set_tests_properties(no_pagmo_needed PROPERTIES LABELS unit)
+  # tuner without the service's libraries (apps/CMakeLists.txt; the MPI build keeps them in
+  # tuner); tuner-service, which has them, is the positive control.
+  if(NOT WITH_MPI)
+    add_test(NAME no_service_libraries_in_tuner
+             COMMAND ${CMAKE_COMMAND} -DREADELF=${READELF_EXECUTABLE}
+                     -DWITHOUT=$<TARGET_FILE:tuner> -DWITH=$<TARGET_FILE:tuner-service>
+                     "-DFORBID=libcpp-httplib|libsqlite3|libssl|libcrypto"
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/check_needed.cmake)
+    set_tests_properties(no_service_libraries_in_tuner PROPERTIES LABELS unit)
+  endif()
 endif()
 
 # The install: `cmake --install` into a staging prefix under the build folder, the prefix moved,

@@ -421,6 +421,9 @@ $("#submit-form").addEventListener("submit", async (ev) => {
   }
   if (Object.keys(bounds).length) body.bounds = bounds;
   for (const el of document.querySelectorAll("#submit-form .invalid")) el.classList.remove("invalid");
+  // The previous answer (an error, say) is not this submission's: say it is on its way.
+  msg.textContent = "submitting…";
+  msg.className = "message";
   try {
     const r = await api("/v1/jobs", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
     msg.textContent = `job ${r.id} ${r.status}`;
