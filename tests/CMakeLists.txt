@@ -59,6 +59,9 @@ if(E2E_TEST_SOURCES)
   target_compile_definitions(e2e_tests PRIVATE TUNER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TUNER_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   add_dependencies(e2e_tests simulate tuner tuner-service compare)
+  if(WITH_MPI)  # the MPI build keeps the service inside tuner (apps/CMakeLists.txt)
+    target_compile_definitions(e2e_tests PRIVATE TUNER_SERVICE_IN_TUNER=1)
+  endif()
   # A pagmo plug-in of "another build", for tests/e2e_plugin.cpp.
   add_library(fake_pagmo_plugin MODULE fake_pagmo_plugin.cpp)
   target_include_directories(fake_pagmo_plugin PRIVATE ${PROJECT_SOURCE_DIR})

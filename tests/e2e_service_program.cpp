@@ -31,7 +31,14 @@ const std::vector<std::string> kStatus = {"status", "--server", "http://127.0.0.
 
 }  // namespace
 
+#ifdef TUNER_SERVICE_IN_TUNER
+#define SKIP_IN_THE_MPI_BUILD() GTEST_SKIP() << "the MPI build keeps the service inside tuner"
+#else
+#define SKIP_IN_THE_MPI_BUILD() (void)0
+#endif
+
 TEST(ServiceProgram, ATuningRunLoadsNoServiceLibraryAServiceCommandRunsTunerService) {
+    SKIP_IN_THE_MPI_BUILD();
     const Env trace("LD_DEBUG", "files");
     const auto tune =
         e2e::run("tuner", {"--algo", "pso", "--controller", "smc", "--max-evals", "60"});
@@ -69,6 +76,7 @@ TEST(ServiceProgram, TheHandOverKeepsTheArgumentsAndTheExitCodes) {
 }
 
 TEST(ServiceProgram, WithoutTunerServiceAServiceCommandFailsWithOneLine) {
+    SKIP_IN_THE_MPI_BUILD();
     const std::string dir = e2e::temp_dir() + "/alone";
     std::filesystem::create_directories(dir);
     const std::string copy = dir + "/tuner";
