@@ -122,13 +122,21 @@ TEST(MpiTuner, RankThatThrowsMidRunEndsTheJob) {
     EXPECT_NE(r.exit_code, -1) << "timed out: " << r.err;
     EXPECT_EQ(occurrences(r.err, "tuner: failure: injected fault"), 1u) << r.err;
     EXPECT_LT(s, 60.0);
-    // mpirun then stops rank 0 (SIGTERM, SIGKILL a second later). If rank 0 got to write its
-    // output, it said which rank it lost, and the output is a stopped run of whole batches.
+    // Rank 0 finds rank 1's connection closed, does the lost share itself and goes on alone;
+    // mpirun then stops it (SIGTERM, SIGKILL a second later). Which comes first is a race: the
+    // paper job takes rank 0 about 0.1 s, mpirun's stop a similar time. If rank 0 got to write
+    // its output, it said which rank it lost, and the output is either a stopped run of whole
+    // batches or the whole run (every batch complete, rank 0 having done rank 1's shares).
     if (e2e::exists(dir + "/h.csv")) {
         EXPECT_EQ(occurrences(r.err, "tuner: failure: MPI: lost rank 1 on "), 1u) << r.err;
         const auto j = nlohmann::json::parse(r.out);
-        EXPECT_EQ(j["stop_reason"], "interrupted");
-        EXPECT_EQ(j["evaluations"].get<int>() % 30, 0);
+        const int evals = j["evaluations"].get<int>();
+        EXPECT_EQ(evals % 30, 0) << r.out;
+        if (j["stop_reason"] == "max_evals")
+            EXPECT_EQ(evals, 3000) << r.out;
+        else
+            EXPECT_EQ(j["stop_reason"], "interrupted") << r.out;
+        EXPECT_EQ(e2e::read_file(dir + "/h.csv").empty(), false);
     }
 }
 
