@@ -386,6 +386,23 @@ TEST(Check, ReportHoldsTheJsonNumbersAndItsFigures) {
               std::string::npos);
 }
 
+// Without --replay, the worst sample's scenario goes into the --report folder (not the current
+// one), the report and the JSON name it, and simulated it gives the worst sample's cost.
+TEST(Check, DefaultReplayGoesIntoTheReportFolder) {
+    Tmp tmp;
+    const std::string dir = tmp.path("report");
+    const Json j = run_json(
+        "tuner", check_args({"--scenario", e2e::source_path("data/scenarios/hardware-robust.json"),
+                             "--samples", "6", "--json", "--report", dir}));
+    ASSERT_FALSE(j.is_null());
+    const std::string replay = dir + "/check-hardware-robust-stsmc-worst.json";
+    ASSERT_TRUE(e2e::exists(replay));
+    EXPECT_EQ(j["monte_carlo"]["worst"]["scenario_file"], replay);
+    EXPECT_NE(e2e::read_file(dir + "/report.md").find(replay), std::string::npos);
+    EXPECT_EQ(simulate_json(replay)["cost"].get<double>(),
+              j["monte_carlo"]["worst"]["cost"].get<double>());
+}
+
 // Gains that diverge on every plant (an ADRC observer at wo·h = 5) still give the whole report:
 // the histogram says that no sample has a cost, the responses show the nominal plant and the
 // worst sample up to the divergence.

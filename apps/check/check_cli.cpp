@@ -263,11 +263,16 @@ int run_check_command(const CheckOptions& o, const std::atomic<bool>* cancel) {
     req.threads = o.threads;
     req.spread = default_spread(req.scenario);
     if (!o.spread.empty()) req.spread = parse_spread("--spread", o.spread, req.spread);
-    const std::string replay =
-        !o.replay_path.empty() ? o.replay_path
-                               : fmt::format("check-{}-{}-worst.json",
-                                             app::file_name_part(req.scenario.name), o.controller);
-    app::check_output_flag("--replay", replay);
+    // The default replay file goes beside the report when there is one, else into the current
+    // folder (docs/cli.md §7).
+    const std::string default_replay =
+        fmt::format("check-{}-{}-worst.json", app::file_name_part(req.scenario.name), o.controller);
+    const std::string replay = !o.replay_path.empty() ? o.replay_path
+                               : !o.report_dir.empty()
+                                   ? (std::filesystem::path(o.report_dir) / default_replay).string()
+                                   : default_replay;
+    const bool replay_in_report = o.replay_path.empty() && !o.report_dir.empty();
+    if (!replay_in_report) app::check_output_flag("--replay", replay);
     if (!o.report_dir.empty()) {
         // Before the run: a report that cannot be drawn or written is known at once.
         std::error_code ec;
@@ -275,6 +280,7 @@ int run_check_command(const CheckOptions& o, const std::atomic<bool>* cancel) {
         if (ec)
             throw app::UsageError("--report", o.report_dir + ": cannot create: " + ec.message());
         app::check_output_flag("--report", o.report_dir + "/report.md");
+        if (replay_in_report) app::check_output_flag("--replay", replay);
         if (!app::gnuplot_available())
             throw app::WriteError("--report",
                                   "gnuplot not found on PATH: it draws the report's figures "
