@@ -121,8 +121,14 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
             *out.best.cost);
     else
         s += fmt::format("best cost   {:.10g}\n", *out.best.cost);
-    s += fmt::format("evaluations {}, wall time {:.3f} s, stopped: {}\n", r.evaluations,
-                     r.wall_time_s, opt::stop_reason_name(r.stop_reason));
+    // Early stop (docs/optimisation.md §9): how many evaluations ended before their last sample
+    // because they could no longer beat their threshold (they still count as evaluations).
+    const std::string abandoned =
+        r.abandoned > 0
+            ? fmt::format(" ({} stopped early, unable to beat their threshold)", r.abandoned)
+            : "";
+    s += fmt::format("evaluations {}{}, wall time {:.3f} s, stopped: {}\n", r.evaluations,
+                     abandoned, r.wall_time_s, opt::stop_reason_name(r.stop_reason));
     s += limits_text(out.limits, req.scenario);
     if (out.sensitivity) s += sensitivity_text(*out.sensitivity);
     if (history) s += fmt::format("history     {}\n", *history);

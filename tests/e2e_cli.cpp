@@ -758,6 +758,19 @@ TEST(CliTuner, NoEarlyStopDoesNotChangeTheResult) {
     EXPECT_EQ(j1["best_cost"], j2["best_cost"]);
     EXPECT_EQ(j1["evaluations"], j2["evaluations"]);
     EXPECT_EQ(j1["stop_reason"], j2["stop_reason"]);
+    // Without early stop nothing is abandoned; with it, some are, never one of the first swarm
+    // (no personal best yet: no threshold), and the text output says how many.
+    EXPECT_EQ(j2["abandoned"], 0);
+    const auto abandoned = j1["abandoned"].get<std::uint64_t>();
+    EXPECT_GT(abandoned, 0u);
+    EXPECT_LE(abandoned, 300u - 30u);
+    const auto text = e2e::run(
+        "tuner", std::vector<std::string>{"--algo", "pso", "--controller", "astsmc", "--scenario",
+                                          "paper-load", "--max-evals", "300"});
+    ASSERT_EQ(text.exit_code, 0) << describe(text);
+    EXPECT_NE(text.out.find(fmt::format("evaluations 300 ({} stopped early", abandoned)),
+              std::string::npos)
+        << text.out;
     const Csv c1 = read_csv(e2e::read_file(t.path("h1.csv"))),
               c2 = read_csv(e2e::read_file(t.path("h2.csv")));
     ASSERT_EQ(c1.raw.size(), c2.raw.size());

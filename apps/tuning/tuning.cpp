@@ -519,6 +519,7 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
                          ? nlohmann::ordered_json(nullptr)
                          : nlohmann::ordered_json(r.best_cost);
     j["evaluations"] = r.evaluations;
+    j["abandoned"] = r.abandoned;
     j["wall_time_s"] = r.wall_time_s;
     j["stop_reason"] = std::string(opt::stop_reason_name(r.stop_reason));
     j["history"] =
