@@ -160,6 +160,8 @@ async function main() {
   check(/c=\S+\s+k1=\S+\s+k2=\S+/.test(meta), `job ${first} shows its best gains (${meta.trim()})`);
   const api = await (await fetch(`${base}/v1/jobs/${first}`)).json();
   check(api.status === "done" && api.result.evaluations === 6000, "the API agrees: done, 6000 evaluations");
+  const xmax = await page.evaluate((sel) => document.querySelector(sel).dataset.xmax, card(first));
+  check(Number(xmax) === 6000, `job ${first}'s x axis ends at its budget of 6000 evaluations (${xmax})`);
 
   // 3. Cancel the other with its button once its curve has points.
   await page.waitForFunction((sel) => {
@@ -172,6 +174,8 @@ async function main() {
   check(cancelled.status === "cancelled" && cancelled.result && cancelled.result.evaluations < 90000,
         `job ${second} cancelled from the page, best-so-far kept (${cancelled.result.evaluations} evaluations)`);
   check(await page.isHidden(`${card(second)} .cancel-btn`), "its cancel button is gone");
+  const cancelledXmax = await page.evaluate((sel) => document.querySelector(sel).dataset.xmax, card(second));
+  check(Number(cancelledXmax) === 90000, `the cancelled job's x axis still ends at its budget, 90000 (${cancelledXmax}): its curve stops short`);
 
   // 4. A bad submission shows the server's message, naming the field.
   await page.fill("#f-max-evals", "300");
@@ -248,6 +252,13 @@ async function main() {
     .map((e) => e.textContent.trim()).filter((t) => t.startsWith("#")));
   check(legend.length === 2 && legend[0].startsWith(`#${first}`) && legend[1].startsWith(`#${third}`),
         `the compare chart holds both jobs (${legend.join(" | ")})`);
+  const compareXmax = await page.evaluate(() => document.querySelector("#compare-chart").dataset.xmax);
+  check(Number(compareXmax) === 6000, `the compare chart's x axis ends at the larger budget, 6000 (${compareXmax})`);
+  const lastX = await page.evaluate(() => {
+    const [xs, , third] = state.compareChart.data;
+    return xs[third.findLastIndex((y) => y !== null)];
+  });
+  check(lastX === 50, `job ${third}'s compared curve ends where the job ended, at 50 evaluations (${lastX})`);
   mkdirSync(artifacts, { recursive: true });
   await page.screenshot({ path: join(artifacts, "dashboard-result.png"), fullPage: true });
   console.log(`dashboard screenshot, finished jobs and the compare chart: ${join(artifacts, "dashboard-result.png")}`);

@@ -53,17 +53,35 @@ function widthOf(container, fallback = 600) {
   return Math.max(240, (w || fallback) - 4);
 }
 
-function makeChart(container, ylabel) {
+// The x range of a curve of best cost against evaluations: from the data's start to the job's
+// evaluation budget (a live curve grows towards the right edge; an early stop or a cancel shows
+// as a curve that ends short of it), or to the data's end when the budget is unknown.
+function budgetRange(budget) {
+  return (u, lo, hi) => {
+    const end = Math.max(hi || 1, budget || 0, 1);
+    const start = lo === null || lo === undefined ? 1 : Math.min(lo, end);
+    return start < end ? [start, end] : [start / 2, end * 2];
+  };
+}
+
+// uPlot hooks that write the x axis's end, as drawn, on `el` (data-xmax: the tests read it).
+function xmaxHook(el) {
+  return { setScale: [(u, key) => { if (key === "x") el.dataset.xmax = String(u.scales.x.max); }] };
+}
+
+function makeChart(container, ylabel, budget, card) {
   const opts = {
     width: widthOf(container), height: 220,
-    scales: { x: { time: false, distr: 3 }, y: { distr: 3 } },
+    scales: { x: { time: false, distr: 3, range: budgetRange(budget) }, y: { distr: 3 } },
     axes: [{ label: "evaluations", size: 40 }, { label: ylabel, size: 70 }],
     series: [{ label: "evaluations" }, { label: ylabel, stroke: "#0b57a4", width: 2, points: { show: false } }],
     legend: { show: false },
     cursor: { drag: { x: false, y: false } },
+    hooks: xmaxHook(card || container),
   };
   const chart = new uPlot(opts, [[], []], container);
   chart.ylabel = ylabel;
+  chart.budget = budget;
   container.dataset.ylabel = ylabel;  // uPlot draws axis labels on its canvas: said here too
   return chart;
 }
@@ -110,7 +128,7 @@ function cardFor(job) {
   // Newest first.
   const after = [...jobs.children].find((c) => Number(c.dataset.jobId) < job.id);
   jobs.insertBefore(el, after || null);
-  card = { el, chart: makeChart($(".chart", el), costLabel(job)), loaded: false, status: null, response: null };
+  card = { el, chart: makeChart($(".chart", el), costLabel(job), job.progress.max_evals, el), loaded: false, status: null, response: null };
   state.cards.set(job.id, card);
   draw(job.id);
   return card;
@@ -211,13 +229,13 @@ async function loadResponse(id, card) {
   const label = costLabel(card.job, r.cost_name);
   if (label !== card.chart.ylabel) {
     card.chart.destroy();
-    card.chart = makeChart($(".chart", card.el), label);
+    card.chart = makeChart($(".chart", card.el), label, card.chart.budget, card.el);
     draw(id);
   }
 }
 
 // Every ticked job's best cost against evaluations on one chart; each curve is a step function,
-// so it is carried forward to the evaluations where only the others have a row.
+// so it is carried forward to the evaluations where only the others have a row, up to its last.
 function drawCompare() {
   const ids = [...state.compare].filter((id) => state.series.has(id)).sort((a, b) => a - b);
   const holder = $("#compare-chart");
@@ -237,7 +255,9 @@ function drawCompare() {
     let j = -1;
     for (let i = 0; i < xs.length; i++) {
       while (j + 1 < s.xs.length && s.xs[j + 1] <= xs[i]) j++;
-      ys[i] = j >= 0 ? s.ys[j] : null;
+      // Carried forward to its own last row, not beyond: a job that ended sooner (a smaller
+      // budget, a target, a cancel) shows a curve that ends where it ended.
+      ys[i] = j >= 0 && xs[i] <= s.xs[s.xs.length - 1] ? s.ys[j] : null;
     }
     data.push(ys);
   }
@@ -250,12 +270,14 @@ function drawCompare() {
       series.push({ label: `#${id} ${what}`, stroke: PALETTE[k % 10], dash: DASHES[Math.floor(k / 10) % 4], width: 2, points: { show: false } });
     });
     const names = new Set(ids.map((id) => { const c = state.cards.get(id); return c ? costLabel(c.job) : ""; }));
+    const budget = Math.max(0, ...ids.map((id) => { const c = state.cards.get(id); return (c && c.chart.budget) || 0; }));
     state.compareChart = new uPlot({
       width: widthOf(holder, 1000), height: 300,
-      scales: { x: { time: false, distr: 3 }, y: { distr: 3 } },
+      scales: { x: { time: false, distr: 3, range: budgetRange(budget) }, y: { distr: 3 } },
       axes: [{ label: "evaluations", size: 40 }, { label: names.size === 1 ? [...names][0] : "best cost (different costs!)", size: 70 }],
       series, legend: { show: true, live: false },
       cursor: { drag: { x: false, y: false } },
+      hooks: xmaxHook(holder),
     }, data, holder);
     state.compareKey = key;
   } else {
