@@ -548,11 +548,6 @@ std::vector<std::string> files_under(const std::string& dir) {
     return out;
 }
 
-std::string describe(const e2e::Run& r) {
-    return fmt::format("exit {}\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code, r.out,
-                       r.err);
-}
-
 class CliBadInput : public ::testing::TestWithParam<BadInput> {};
 
 TEST_P(CliBadInput, ExitsTwoWithOneLineNamingTheFieldAndWritesNothing) {

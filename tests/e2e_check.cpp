@@ -27,11 +27,6 @@ struct Tmp {
     std::string path(const std::string& name) const { return dir + "/" + name; }
 };
 
-std::string describe(const e2e::Run& r) {
-    return fmt::format("exit {}\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code, r.out,
-                       r.err);
-}
-
 std::vector<std::string> check_args(const std::vector<std::string>& extra) {
     std::vector<std::string> a = {"check"};
     a.insert(a.end(), kStsmc.begin(), kStsmc.end());

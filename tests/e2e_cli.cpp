@@ -42,11 +42,6 @@ std::vector<std::string> cat(std::vector<std::string> a, const std::vector<std::
     return a;
 }
 
-std::string describe(const e2e::Run& r) {
-    return fmt::format("exit {}\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code, r.out,
-                       r.err);
-}
-
 // docs/cli.md §1: bad usage or bad input → exit 2, one line on stderr naming the flag/file/field,
 // no stdout.
 void expect_usage_error(const e2e::Run& r, std::initializer_list<std::string> fragments) {

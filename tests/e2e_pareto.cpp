@@ -25,11 +25,6 @@ struct Tmp {
     std::string path(const std::string& name) const { return dir + "/" + name; }
 };
 
-std::string describe(const e2e::Run& r) {
-    return fmt::format("exit {}\n--- stdout ---\n{}\n--- stderr ---\n{}", r.exit_code, r.out,
-                       r.err);
-}
-
 // A short step (1000 samples) so the whole test takes about a second.
 std::string short_scenario(const Tmp& tmp) {
     const std::string path = tmp.path("short.json");

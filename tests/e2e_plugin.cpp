@@ -12,19 +12,6 @@
 
 namespace {
 
-std::string describe(const e2e::Run& r) {
-    return "exit " + std::to_string(r.exit_code) + "\nstdout:\n" + r.out + "\nstderr:\n" + r.err;
-}
-
-// Sets an environment variable for the lifetime of the object (the programs inherit it).
-struct Env {
-    std::string name;
-    Env(std::string n, const std::string& value) : name(std::move(n)) {
-        setenv(name.c_str(), value.c_str(), 1);
-    }
-    ~Env() { unsetenv(name.c_str()); }
-};
-
 const std::vector<std::string> kPagmoRun = {"--algo", "pagmo:cmaes", "--controller",
                                             "smc",    "--max-evals", "60"};
 const std::vector<std::string> kPsoRun = {"--algo", "pso",         "--controller",
@@ -34,7 +21,7 @@ const std::vector<std::string> kPsoRun = {"--algo", "pso",         "--controller
 
 TEST(PagmoPlugin, NotLoadedByAPsoRunLoadedByAPagmoRun) {
     {
-        const Env trace("LD_DEBUG", "files");
+        const e2e::ScopedEnv trace("LD_DEBUG", "files");
         const auto pso = e2e::run("tuner", kPsoRun);
         ASSERT_EQ(pso.exit_code, 0) << describe(pso);
         // The loader traces each object it opens: none of pagmo's.
@@ -48,7 +35,7 @@ TEST(PagmoPlugin, NotLoadedByAPsoRunLoadedByAPagmoRun) {
         EXPECT_NE(pagmo.err.find("libpagmo"), std::string::npos) << pagmo.err;
     }
     // --list-algos names the pagmo methods without loading the plug-in.
-    const Env missing("TUNER_PAGMO_PLUGIN", "/nonexistent/tuner_pagmo.so");
+    const e2e::ScopedEnv missing("TUNER_PAGMO_PLUGIN", "/nonexistent/tuner_pagmo.so");
     const auto list = e2e::run("tuner", {"--list-algos"});
     ASSERT_EQ(list.exit_code, 0) << describe(list);
     EXPECT_NE(list.out.find("pagmo:cmaes"), std::string::npos) << list.out;
@@ -57,7 +44,7 @@ TEST(PagmoPlugin, NotLoadedByAPsoRunLoadedByAPagmoRun) {
 
 TEST(PagmoPlugin, MissingPluginRefusesPagmoOnlyWithOneLine) {
     const std::string path = e2e::temp_dir() + "/none/tuner_pagmo.so";
-    const Env missing("TUNER_PAGMO_PLUGIN", path);
+    const e2e::ScopedEnv missing("TUNER_PAGMO_PLUGIN", path);
     const auto r = e2e::run("tuner", kPagmoRun);
     EXPECT_EQ(r.exit_code, 1) << describe(r);
     EXPECT_EQ(e2e::count_lines(r.err), 1u) << r.err;
@@ -86,14 +73,14 @@ TEST(PagmoPlugin, BrokenOrForeignPluginIsRefused) {
     {  // not a shared object at all
         const std::string path = e2e::temp_dir() + "/tuner_pagmo.so";
         e2e::write_file(path, "not an ELF file\n");
-        const Env broken("TUNER_PAGMO_PLUGIN", path);
+        const e2e::ScopedEnv broken("TUNER_PAGMO_PLUGIN", path);
         const auto r = e2e::run("tuner", kPagmoRun);
         EXPECT_EQ(r.exit_code, 1) << describe(r);
         EXPECT_EQ(e2e::count_lines(r.err), 1u) << r.err;
         EXPECT_NE(r.err.find("needs the pagmo plug-in " + path + ": "), std::string::npos) << r.err;
     }
     {  // a plug-in of another build
-        const Env foreign("TUNER_PAGMO_PLUGIN", TUNER_FAKE_PLUGIN);
+        const e2e::ScopedEnv foreign("TUNER_PAGMO_PLUGIN", TUNER_FAKE_PLUGIN);
         const auto r = e2e::run("tuner", kPagmoRun);
         EXPECT_EQ(r.exit_code, 1) << describe(r);
         EXPECT_EQ(e2e::count_lines(r.err), 1u) << r.err;

@@ -13,18 +13,6 @@
 
 namespace {
 
-std::string describe(const e2e::Run& r) {
-    return "exit " + std::to_string(r.exit_code) + "\nstdout:\n" + r.out + "\nstderr:\n" + r.err;
-}
-
-struct Env {
-    std::string name;
-    Env(std::string n, const std::string& value) : name(std::move(n)) {
-        setenv(name.c_str(), value.c_str(), 1);
-    }
-    ~Env() { unsetenv(name.c_str()); }
-};
-
 // A client command that reaches the service's code and fails there, quickly: nothing listens on
 // port 1 of the loopback.
 const std::vector<std::string> kStatus = {"status", "--server", "http://127.0.0.1:1"};
@@ -39,7 +27,7 @@ const std::vector<std::string> kStatus = {"status", "--server", "http://127.0.0.
 
 TEST(ServiceProgram, ATuningRunLoadsNoServiceLibraryAServiceCommandRunsTunerService) {
     SKIP_IN_THE_MPI_BUILD();
-    const Env trace("LD_DEBUG", "files");
+    const e2e::ScopedEnv trace("LD_DEBUG", "files");
     const auto tune =
         e2e::run("tuner", {"--algo", "pso", "--controller", "smc", "--max-evals", "60"});
     ASSERT_EQ(tune.exit_code, 0) << describe(tune);

@@ -35,6 +35,17 @@ double timeout_scale() {
 
 double scaled_timeout(double seconds) { return seconds * timeout_scale(); }
 
+std::string describe(const Run& r) {
+    return "exit " + std::to_string(r.exit_code) + "\n--- stdout ---\n" + r.out +
+           "\n--- stderr ---\n" + r.err;
+}
+
+ScopedEnv::ScopedEnv(std::string name, const std::string& value) : name_(std::move(name)) {
+    setenv(name_.c_str(), value.c_str(), 1);
+}
+
+ScopedEnv::~ScopedEnv() { unsetenv(name_.c_str()); }
+
 std::string bin(const std::string& program) {
     if (!program.empty() && program[0] == '/')
         return program;  // a program outside the build (mpirun)

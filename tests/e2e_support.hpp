@@ -24,6 +24,22 @@ double scaled_timeout(double seconds);
 // optional stdin text; times out after scaled_timeout(timeout_s).
 Run run(const std::string& program, const std::vector<std::string>& args, double timeout_s = 120);
 
+// What a failed expectation prints about a run: its exit code, stdout and stderr.
+std::string describe(const Run& r);
+
+// Sets an environment variable for the object's lifetime (programs started meanwhile inherit
+// it), then removes it.
+class ScopedEnv {
+  public:
+    ScopedEnv(std::string name, const std::string& value);
+    ~ScopedEnv();
+    ScopedEnv(const ScopedEnv&) = delete;
+    ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+  private:
+    std::string name_;
+};
+
 std::string bin(const std::string& program);
 std::string source_path(const std::string& relative);
 // A fresh empty folder under the system temp folder.

@@ -21,15 +21,13 @@
 #include "core/batch_rollout.hpp"
 #include "core/errors.hpp"
 #include "core/simulator.hpp"
+#include "unit_fixtures.hpp"
 
 using namespace pendulum;
 
 namespace {
 
-Scenario load(const std::string& name) {
-    return load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/" + name + ".json");
-}
-
+using unit::load;
 Scenario step_scenario(double reference, double horizon, double dt, SimulationMode mode) {
     Scenario s;
     s.name = "test";
@@ -51,16 +49,7 @@ void add_step_load(Scenario& s, double start, double value) {
     s.disturbances.push_back(d);
 }
 
-std::vector<double> random_gains(const ControllerInfo& info, std::size_t count, unsigned seed) {
-    std::mt19937_64 rng(seed);
-    std::vector<double> g;
-    for (std::size_t i = 0; i < count; ++i)
-        for (std::size_t j = 0; j < info.dimension(); ++j)
-            g.push_back(info.lower[j] +
-                        (info.upper[j] - info.lower[j]) * std::generate_canonical<double, 53>(rng));
-    return g;
-}
-
+using unit::random_gains;
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 bool same_bits(const std::optional<double>& a, const std::optional<double>& b) {

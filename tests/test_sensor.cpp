@@ -18,15 +18,13 @@
 #include "core/rollout_kernel.hpp"
 #include "core/rollout_setup.hpp"
 #include "core/simulator.hpp"
+#include "unit_fixtures.hpp"
 
 using namespace pendulum;
 
 namespace {
 
-Scenario load(const std::string& name) {
-    return load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/" + name + ".json");
-}
-
+using unit::load;
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 bool same_bits(const std::optional<double>& a, const std::optional<double>& b) {
