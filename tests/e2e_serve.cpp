@@ -298,6 +298,28 @@ TEST(Serve, BadRequestsGetTheRight4xxAndNameTheField) {
     EXPECT_EQ(server.stop(), 0);
 }
 
+// A pagmo method on a server whose pagmo plug-in is missing: the request is valid, the server
+// cannot run it. 501 naming the field and the plug-in's path, nothing queued, and the server
+// goes on serving (a PSO job after it runs).
+TEST(Serve, APagmoJobWithoutThePlugInIs501NamingAlgoAndTheServerGoesOn) {
+    TempDir tmp;
+    const e2e::ScopedEnv missing("TUNER_PAGMO_PLUGIN", "/nonexistent/tuner_pagmo.so");
+    Server server(tmp.dir, {"--db", tmp.path("jobs.db")});
+    Client c(server.port());
+    const auto r = c.post(
+        "/v1/jobs", std::string(R"({"controller":"smc","algo":"pagmo:cmaes","max_evals":60})"));
+    EXPECT_EQ(r.status, 501) << r.body;
+    const json e = r.json();
+    EXPECT_EQ(e["field"], "algo") << r.body;
+    EXPECT_NE(e["error"].get<std::string>().find("/nonexistent/tuner_pagmo.so"), std::string::npos)
+        << r.body;
+    EXPECT_EQ(c.get("/v1/jobs").json()["jobs"].size(), 0u);
+    const auto ok =
+        c.post("/v1/jobs", std::string(R"({"controller":"smc","algo":"pso","max_evals":60})"));
+    ASSERT_EQ(ok.status, 201) << ok.body;
+    EXPECT_EQ(c.wait_job(ok.json()["id"].get<std::int64_t>()).value("status", ""), "done");
+}
+
 TEST(Serve, BearerTokenIsRequiredWithTokenFile) {
     TempDir tmp;
     { std::ofstream(tmp.path("token")) << "s3cret-token\n"; }

@@ -12,6 +12,7 @@
 #include "core/json_reader.hpp"
 #include "core/simulator.hpp"
 #include "optimizers/history.hpp"
+#include "optimizers/pagmo_loader.hpp"
 
 namespace pendulum::serve {
 
@@ -54,6 +55,10 @@ void submit_job(RouteContext& ctx, httplib::Response& res, const std::string& te
     } catch (const RequestError& e) {
         if (e.status == 429) res.set_header("Retry-After", "1");
         send_error(res, e.status, e.field, e.message);
+    } catch (const opt::PluginError& e) {
+        // A valid request this server cannot run: its pagmo plug-in is missing or broken (an
+        // install problem of the server's, said as such, naming the field that needs it).
+        send_error(res, 501, "algo", e.what());
     }
 }
 
