@@ -918,8 +918,9 @@ void DistributedEvaluator::evaluate(std::span<const double> gains, std::span<dou
         // Rank 0 does the missing shares itself: the batch's costs are the same bits. It names
         // the ranks known dead, else every rank that did not answer.
         print_lost(world_, dead.empty() ? missing : dead, why,
-                   signal_at >= 0 ? "rank 0 did the batch's missing shares and stops there"
-                                  : "rank 0 goes on alone");
+                   signal_at >= 0
+                       ? "rank 0 stops there (the batch in flight is abandoned, as on Ctrl-C)"
+                       : "rank 0 goes on alone");
         for (int r : missing) {
             const auto [b, e] = share_of(jobs, r, world_.size);
             shares[static_cast<std::size_t>(r)] = evaluate_jobs(gains, count, b, e);

@@ -204,9 +204,12 @@ void expect_same_tuning(const std::string& one_json, const std::string& one_hist
     EXPECT_EQ(a["best_gains"], b["best_gains"]);  // exact: JSON keeps every double's digits
     EXPECT_EQ(a["best_cost"], b["best_cost"]);
     EXPECT_EQ(a["evaluations"], b["evaluations"]);
+    // "abandoned" is work early stop saved, not a result: one process stops hopeless rollouts
+    // early, the distributed evaluator runs every one to its end (the same costs where it counts).
     for (auto* j : {&a, &b}) {
         j->erase("wall_time_s");
         j->erase("history");
+        j->erase("abandoned");
     }
     EXPECT_EQ(a, b);
     EXPECT_GT(e2e::count_lines(one_history), 2u);

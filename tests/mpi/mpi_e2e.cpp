@@ -60,9 +60,12 @@ void expect_tuner_same_on_ranks(int ranks, std::vector<std::string> args) {
     EXPECT_EQ(a["evaluations"], b["evaluations"]);
     EXPECT_EQ(a["stop_reason"], b["stop_reason"]);
     EXPECT_EQ(a["metrics"], b["metrics"]);
+    // "abandoned" is work early stop saved, not a result: one process stops hopeless rollouts
+    // early, the distributed evaluator runs every one to its end (the same costs where it counts).
     for (auto* j : {&a, &b}) {
         j->erase("wall_time_s");
         j->erase("history");
+        j->erase("abandoned");
     }
     EXPECT_EQ(a, b);
     const std::string ha = e2e::read_file(dir + "/one.csv"), hb = e2e::read_file(dir + "/many.csv");
