@@ -47,8 +47,24 @@ void rollout(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lan
     });
 }
 
+static_assert(simd::BasicMetricsAccumulator<L>::lane_values == kMetricLaneValues,
+              "GroupState's metric columns do not match the accumulator");
+
+void rollout_chunk(ControllerKind kind, const RolloutSetup& setup, GroupState& group,
+                   std::int64_t k0, std::int64_t k1, const EarlyStop* early) {
+    simd::visit_law(kind, [&]<class Law>() {
+        static_assert(Law::states <= kMaxLawStates, "a law's x does not fit GroupState");
+        if (setup.sensed)
+            simd::rollout_zoh_chunk<L, Law, true>(setup, group, k0, k1, early);
+        else
+            simd::rollout_zoh_chunk<L, Law, false>(setup, group, k0, k1, early);
+    });
+}
+
 }  // namespace
 
-BatchKernel PENDULUM_CAT(batch_kernel_, PENDULUM_SIMD_TARGET)() { return {kWidth, &rollout}; }
+BatchKernel PENDULUM_CAT(batch_kernel_, PENDULUM_SIMD_TARGET)() {
+    return {kWidth, &rollout, &rollout_chunk};
+}
 
 }  // namespace pendulum

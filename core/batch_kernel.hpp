@@ -14,6 +14,12 @@ struct BatchKernel {
     // early: abandon lanes as it says (nullptr: run every lane to its end).
     void (*rollout)(ControllerKind kind, const RolloutSetup& setup, const LaneSpec* lanes,
                     LaneOutcome* out, double* ring, const EarlyStop* early);
+    // Early stop's merging (zoh only): runs `group`'s `width` lanes over samples k0 .. k1 − 1 (to
+    // N at most, or until every lane is done), from the state it holds (the initial state when
+    // k0 = 0), and leaves there the state at k1 and each lane's outcome (GroupState). A zoh
+    // setup with a sensor delay needs 2·delay·width doubles at group.ring.
+    void (*rollout_chunk)(ControllerKind kind, const RolloutSetup& setup, GroupState& group,
+                          std::int64_t k0, std::int64_t k1, const EarlyStop* early);
 };
 
 BatchKernel batch_kernel_generic();  // baseline x86-64 (SSE2), or whatever the compiler targets

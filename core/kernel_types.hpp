@@ -90,4 +90,28 @@ struct EarlyStop {
     double threshold[kMaxBatchWidth];  // per lane, that of its gain vector; +inf: never
 };
 
+// Early stop's merging of still-running lanes across groups (docs/optimisation.md §9): a group's
+// rollout state between two chunks of samples, one column per lane (structure of arrays, so the
+// kernel loads and stores whole packs). Every lane of every group of a batch is at the same sample
+// k, so time, reference and disturbance stay shared, and so do the metrics' sample counts. A lane's
+// column is everything the zoh kernel keeps per lane: copied to another slot or group, the lane
+// goes on with the same bits.
+inline constexpr int kMaxLawStates = 3;       // the widest law's x (the registry checks)
+inline constexpr int kMetricLaneValues = 16;  // BasicMetricsAccumulator's per-lane sums
+struct GroupState {
+    // the lane's LaneSpec, by field
+    double gains[kMaxGains][kMaxBatchWidth];
+    double km[kMaxBatchWidth], C[kMaxBatchWidth], mdg[kMaxBatchWidth], J[kMaxBatchWidth];
+    // the state at sample k, before its divergence test
+    double theta[kMaxBatchWidth], omega[kMaxBatchWidth];
+    double x[kMaxLawStates][kMaxBatchWidth];
+    double metrics[kMetricLaneValues][kMaxBatchWidth];
+    std::int64_t steady_count, last_k;  // the metrics' shared counts (the same for every group)
+    double* ring;  // the sensor's delay line: 2·delay·width doubles, when sensed with a delay
+    // 1: padding, or a lane already done: treated as abandoned from the chunk's first sample
+    double idle[kMaxBatchWidth];
+    LaneOutcome out[kMaxBatchWidth];
+    bool reached_end;  // the chunk ended at sample N (the lanes still running have their sums)
+};
+
 }  // namespace pendulum

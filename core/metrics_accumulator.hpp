@@ -154,6 +154,29 @@ class BasicMetricsAccumulator {
         return s;
     }
 
+    // Early stop's merging (core/kernel_types.hpp GroupState): the per-lane sums as packs, value i
+    // at values + i·stride (lane j of the pack at + j), and the counts every lane shares. restore
+    // after save gives back the same accumulator, bit for bit.
+    static constexpr int lane_values = 16;
+    void save(double* values, int stride, std::int64_t& steady_count, std::int64_t& last_k) const {
+        const D* const v[lane_values] = {
+            &prev_itae_,     &prev_iae_,   &prev_ise_, &prev_itse_, &prev_u_,     &itae_,
+            &iae_,           &ise_,        &itse_,     &sum_e2_,    &steady_sum_, &last_outside_,
+            &max_excursion_, &chattering_, &energy_,   &peak_u_};
+        for (int i = 0; i < lane_values; ++i) L::store(*v[i], values + i * stride);
+        steady_count = steady_count_;
+        last_k = last_k_;
+    }
+    void restore(const double* values, int stride, std::int64_t steady_count, std::int64_t last_k) {
+        D* const v[lane_values] = {&prev_itae_,     &prev_iae_,   &prev_ise_,   &prev_itse_,
+                                   &prev_u_,        &itae_,       &iae_,        &ise_,
+                                   &itse_,          &sum_e2_,     &steady_sum_, &last_outside_,
+                                   &max_excursion_, &chattering_, &energy_,     &peak_u_};
+        for (int i = 0; i < lane_values; ++i) *v[i] = L::load(values + i * stride);
+        steady_count_ = steady_count;
+        last_k_ = last_k;
+    }
+
   private:
     // (not metric_bit: this code calls nothing from outside its target's namespace, lanes.hpp)
     bool wants(Metric m) const { return ((setup_.wanted >> static_cast<int>(m)) & 1) != 0; }

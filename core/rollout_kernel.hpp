@@ -66,6 +66,12 @@ struct LanePacks {
             L::set_lane(J, i, s.J);
         }
     }
+
+    // The same packs from a GroupState's columns (early stop's merging).
+    explicit LanePacks(const GroupState& g)
+        : km(L::load(g.km)), C(L::load(g.C)), mdg(L::load(g.mdg)), J(L::load(g.J)) {
+        for (int j = 0; j < kMaxGains; ++j) gains.v[j] = L::load(g.gains[j]);
+    }
 };
 
 // θ̈ = (km·u + φ − C·θ̇ − m·d·g·sin θ)/J, left to right (docs/model.md §1.1), with sin θ supplied so
@@ -149,16 +155,23 @@ PENDULUM_SIMD_INLINE void observe_sample(Observer& observe, std::int64_t k, doub
 // The sensor between plant and law (zoh): θ̇ and θ delayed by `delay` samples through a ring of
 // the true states (2·delay·W doubles at `ring`, filled with the initial state, so samples before
 // k = delay see it), then θ quantised to q·nearbyint(θ/q). One call per sample, in k order.
+// A rollout resumed at sample k (early stop's merging, GroupState): from its saved state, or from
+// the initial state when k = 0.
+struct ResumeAt {
+    std::int64_t k;
+};
+
 template <class L>
 class Sensor {
   public:
     using D = typename L::D;
 
-    Sensor(const RolloutSetup& setup, double* ring) : setup_(setup), ring_(ring) {
-        for (std::int64_t j = 0; j < setup.delay; ++j) {
-            L::store(L::splat(setup.theta0), slot_theta(j));
-            L::store(L::splat(setup.omega0), slot_omega(j));
-        }
+    Sensor(const RolloutSetup& setup, double* ring) : setup_(setup), ring_(ring) { fill(); }
+
+    // Resumed at sample k with the ring as the lanes left it: its next slot is k mod delay.
+    Sensor(const RolloutSetup& setup, double* ring, ResumeAt at)
+        : setup_(setup), ring_(ring), slot_(setup.delay > 0 ? at.k % setup.delay : 0) {
+        if (at.k == 0) fill();
     }
 
     template <bool NeedsSine>
@@ -191,6 +204,13 @@ class Sensor {
     }
 
   private:
+    void fill() {
+        for (std::int64_t j = 0; j < setup_.delay; ++j) {
+            L::store(L::splat(setup_.theta0), slot_theta(j));
+            L::store(L::splat(setup_.omega0), slot_omega(j));
+        }
+    }
+
     double* slot_theta(std::int64_t j) const { return ring_ + 2 * L::width * j; }
     double* slot_omega(std::int64_t j) const { return ring_ + 2 * L::width * j + L::width; }
 
@@ -202,6 +222,7 @@ class Sensor {
 // What rollout_zoh holds instead of a Sensor when the law sees the true state.
 struct NoSensor {
     NoSensor(const RolloutSetup&, double*) {}
+    NoSensor(const RolloutSetup&, double*, ResumeAt) {}
 };
 
 // Early stop's check (core/kernel_types.hpp EarlyStop, docs/optimisation.md §9) after a sample:
@@ -278,14 +299,24 @@ PENDULUM_SIMD_INLINE typename L::M park_finished(typename L::M left, std::int64_
 // values are never used, and parking keeps NaN or huge angles out of the sine's slow path. Sensed:
 // the law sees the sensor's output (`ring`: 2·delay·W doubles when setup.delay > 0), else the true
 // state. `observe(SampleView)` sees every sample, before the step that follows it.
-template <class L, class Law, bool Sensed, class Observer = NoSampleObserver>
+//
+// Resume (early stop's merging, through rollout_zoh_chunk): the lanes, their state and outcomes
+// are `group`'s columns (lanes, out and ring unused); runs samples k0 .. k1 − 1 (or to N, or until
+// every lane is done), starting from the saved state unless k0 = 0, and saves the state at k1.
+// Lanes with group.idle set count as abandoned from the start. The loop is the same either way.
+template <class L, class Law, bool Sensed, class Observer = NoSampleObserver, bool Resume = false>
 void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* out,
-                 double* ring = nullptr, Observer&& observe = {},
-                 const EarlyStop* early = nullptr) {
+                 double* ring = nullptr, Observer&& observe = {}, const EarlyStop* early = nullptr,
+                 GroupState* group = nullptr, std::int64_t k0 = 0, std::int64_t k1 = 0) {
     using D = typename L::D;
     using M = typename L::M;
     using State = typename Law::template State<L>;
-    const LanePacks<L> p(lanes);
+    const LanePacks<L> p = [&] {
+        if constexpr (Resume)
+            return LanePacks<L>(*group);
+        else
+            return LanePacks<L>(lanes);
+    }();
     const auto kc = Law::template coefficients<L>(setup, p.gains);
     const double h = setup.h, h2 = h / 2, h6 = h / 6;
     const std::int64_t N = setup.steps;
@@ -295,11 +326,34 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
     D th = theta0, om = omega0;
     State x = x0;
     M diverged = L::none(), abandoned = L::none();
-    for (int i = 0; i < L::width; ++i) out[i] = LaneOutcome{false, -1, {}, -1};
     std::int64_t next_check = early ? early->every : -1;
-    [[maybe_unused]] std::conditional_t<Sensed, Sensor<L>, NoSensor> sensor(setup, ring);
+    using SensorT = std::conditional_t<Sensed, Sensor<L>, NoSensor>;
+    if constexpr (Resume) {
+        out = group->out;
+        ring = group->ring;
+        if (k0 > 0) {
+            th = L::load(group->theta);
+            om = L::load(group->omega);
+            for (int j = 0; j < State::size; ++j) x.v[j] = L::load(group->x[j]);
+            metrics.restore(&group->metrics[0][0], kMaxBatchWidth, group->steady_count,
+                            group->last_k);
+            if (early) next_check = (k0 + early->every - 1) / early->every * early->every;
+        }
+        abandoned = L::load(group->idle) > L::splat(0.5);
+    }
+    if (!Resume || k0 == 0)
+        for (int i = 0; i < L::width; ++i) out[i] = LaneOutcome{false, -1, {}, -1};
+    [[maybe_unused]] SensorT sensor = [&] {
+        if constexpr (Resume)
+            return SensorT(setup, ring, ResumeAt{k0});
+        else
+            return SensorT(setup, ring);
+    }();
+    [[maybe_unused]] bool reached_end = false;
 
-    for (std::int64_t k = 0;; ++k) {
+    for (std::int64_t k = Resume ? k0 : 0;; ++k) {
+        if constexpr (Resume)
+            if (k == k1) break;
         const double t = static_cast<double>(k) * h;
         const M left = L::mask_not(inside_finite_box<L>(th, om));
         if (L::any(L::mask_and(left, L::mask_not(diverged)))) [[unlikely]] {
@@ -323,7 +377,10 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
             record_abandoned<L>(out, abandoned, k);
             if (L::all(L::mask_or(diverged, abandoned))) break;
         }
-        if (k == N) break;
+        if (k == N) {
+            reached_end = true;
+            break;
+        }
 
         const double phi1 = disturbance_at(setup, t);
         const double phi2 = disturbance_at(setup, t + h2);
@@ -343,10 +400,31 @@ void rollout_zoh(const RolloutSetup& setup, const LaneSpec* lanes, LaneOutcome* 
         om = om + h6 * (k1w + 2 * k2w + 2 * k3w + k4w);
         x = Law::template zoh_update<L>(setup, kc, x, m, r, c, u);  // from sample k's values
     }
+    if constexpr (Resume) {
+        L::store(th, group->theta);
+        L::store(om, group->omega);
+        for (int j = 0; j < State::size; ++j) L::store(x.v[j], group->x[j]);
+        metrics.save(&group->metrics[0][0], kMaxBatchWidth, group->steady_count, group->last_k);
+        group->reached_end = reached_end;
+        for (int i = 0; i < L::width; ++i) {
+            out[i].diverged = L::lane(diverged, i);
+            if (reached_end && !out[i].diverged && out[i].abandoned_at < 0)
+                out[i].sums = metrics.sums(i);
+        }
+        return;
+    }
     for (int i = 0; i < L::width; ++i) {
         out[i].diverged = L::lane(diverged, i);
         if (!out[i].diverged && out[i].abandoned_at < 0) out[i].sums = metrics.sums(i);
     }
+}
+
+// One chunk of a merged rollout (core/kernel_types.hpp GroupState): zoh, samples k0 .. k1 − 1.
+template <class L, class Law, bool Sensed>
+void rollout_zoh_chunk(const RolloutSetup& setup, GroupState& group, std::int64_t k0,
+                       std::int64_t k1, const EarlyStop* early) {
+    rollout_zoh<L, Law, Sensed, NoSampleObserver, true>(setup, nullptr, nullptr, nullptr,
+                                                        NoSampleObserver{}, early, &group, k0, k1);
 }
 
 // One evaluation of the augmented ODE (continuous mode) at time t and state (θ, θ̇, x): the law
