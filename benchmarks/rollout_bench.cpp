@@ -153,9 +153,10 @@ void BM_PsoPaperNominal(benchmark::State& state) {
 
 // Early stop (docs/optimisation.md §9): one `pso:paper` run (seed 1, 3000 evaluations) with
 // (Arg 1) and without (Arg 0) thresholds, on 2nd Arg threads, checking the bound every 3rd Arg
-// samples. Counters: the particle-steps simulated per run (each (gain vector, plant) job's steps
-// until its end, divergence or abandonment) and the evaluations abandoned; the real time per run
-// is the wall time. The results are the same bits either way (tests/test_early_stop.cpp).
+// samples, merging still-running lanes across groups (4th Arg 1) or not. Counters: the
+// particle-steps simulated per run (each (gain vector, plant) job's steps until its end, divergence
+// or abandonment) and the evaluations abandoned; the real time per run is the wall time. The
+// results are the same bits either way (tests/test_early_stop.cpp).
 void BM_PsoEarlyStop(benchmark::State& state, const char* scenario, const char* controller) {
     const bool early = state.range(0) != 0;
     const int threads = static_cast<int>(state.range(1));
@@ -163,6 +164,7 @@ void BM_PsoEarlyStop(benchmark::State& state, const char* scenario, const char* 
     CostEngine engine(scenario_named(scenario, SimulationMode::zoh), kind, threads);
     engine.set_early_stop(early);
     engine.set_early_stop_every(state.range(2));
+    engine.set_early_stop_merging(state.range(3) != 0);
     opt::Problem p;
     p.lower = controller_info(kind).lower;
     p.upper = controller_info(kind).upper;
@@ -303,12 +305,15 @@ int register_rollout_benchmarks() {
 BENCHMARK(BM_BatchHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CheckHardwareRobust)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PsoPaperNominal)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-// {early stop off/on} x {1, 2 threads} at K = 32, and K = 8 ... 256 on 2 threads.
+// {early stop off, on without and with merging} x {1, 2 threads} at K = 32, and K = 8 ... 256 on
+// 2 threads (merging).
 void early_stop_args(benchmark::internal::Benchmark* b) {
-    for (int threads : {1, 2})
-        for (int early : {0, 1}) b->Args({early, threads, CostEngine::kEarlyStopEvery});
-    for (int k : {8, 16, 64, 128, 256}) b->Args({1, 2, k});
-    b->ArgNames({"early", "threads", "every"});
+    for (int threads : {1, 2}) {
+        b->Args({0, threads, CostEngine::kEarlyStopEvery, 0});
+        for (int merge : {0, 1}) b->Args({1, threads, CostEngine::kEarlyStopEvery, merge});
+    }
+    for (int k : {8, 16, 64, 128, 256}) b->Args({1, 2, k, 1});
+    b->ArgNames({"early", "threads", "every", "merge"});
 }
 BENCHMARK_CAPTURE(BM_PsoEarlyStop, paper_nominal_stsmc, "paper-nominal", "stsmc")
     ->Apply(early_stop_args)

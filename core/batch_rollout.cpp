@@ -1,6 +1,9 @@
 #include "core/batch_rollout.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
 
 #include "core/batch_kernel.hpp"
@@ -117,6 +120,225 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
         for (std::size_t i = 0; i < count; ++i)
             results[first + i] = rollout_result(outcomes[i], problem.setup().metrics);
     }
+}
+
+namespace {
+
+// One group of the merged rollout: its kernel state, and which job each lane runs (−1: idle).
+struct MergeGroup {
+    GroupState state;
+    std::vector<double> ring;
+    int job[kMaxBatchWidth];
+    int running;  // lanes with a job
+};
+
+// Copies lane `from` of `src` to lane `to` of `dst`: everything the kernel keeps per lane.
+void copy_lane(MergeGroup& dst, int to, const MergeGroup& src, int from, std::int64_t ring_slots,
+               int width) {
+    GroupState& d = dst.state;
+    const GroupState& s = src.state;
+    for (int j = 0; j < kMaxGains; ++j) d.gains[j][to] = s.gains[j][from];
+    d.km[to] = s.km[from];
+    d.C[to] = s.C[from];
+    d.mdg[to] = s.mdg[from];
+    d.J[to] = s.J[from];
+    d.theta[to] = s.theta[from];
+    d.omega[to] = s.omega[from];
+    for (int j = 0; j < kMaxLawStates; ++j) d.x[j][to] = s.x[j][from];
+    for (int j = 0; j < kMetricLaneValues; ++j) d.metrics[j][to] = s.metrics[j][from];
+    d.out[to] = s.out[from];
+    d.idle[to] = s.idle[from];
+    for (std::int64_t r = 0; r < 2 * ring_slots; ++r)  // θ and θ̇ of every slot of the delay line
+        dst.ring[static_cast<std::size_t>(r * width + to)] =
+            src.ring[static_cast<std::size_t>(r * width + from)];
+    dst.job[to] = src.job[from];
+}
+
+void set_spec(GroupState& g, int lane, const LaneSpec& spec) {
+    for (int j = 0; j < kMaxGains; ++j) g.gains[j][lane] = spec.gains[j];
+    g.km[lane] = spec.km;
+    g.C[lane] = spec.C;
+    g.mdg[lane] = spec.mdg;
+    g.J[lane] = spec.J;
+}
+
+}  // namespace
+
+bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
+                          std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
+                          const BatchEarlyStop& early, int chunk_checks, SimdTarget target,
+                          MetricMask wanted, const std::atomic<bool>* cancel) {
+    controller_info(controller);  // throws for an unknown kind
+    if (results.size() != jobs.size())
+        throw std::invalid_argument("rollout_batch_merged: one result per job");
+    if (early.vector.size() != jobs.size() || early.threshold.size() != jobs.size())
+        throw std::invalid_argument("rollout_batch_merged: one vector and threshold per job");
+    if (chunk_checks < 1 || early.cost.every < 1)
+        throw std::invalid_argument("rollout_batch_merged: chunks of at least one check");
+    const BatchKernel kernel = kernel_for(target);
+    const int width = kernel.width;
+    if (width > kMaxBatchWidth)
+        throw std::logic_error("rollout_batch_merged: kernel wider than kMaxBatchWidth");
+    const RolloutProblem problem(scenario, wanted);
+    const RolloutSetup& setup = problem.setup();
+    if (setup.continuous) throw std::invalid_argument("rollout_batch_merged: zoh only");
+    if (jobs.empty()) return true;
+    const std::int64_t ring_slots = setup.sensed ? setup.delay : 0;
+    const std::size_t ring_size = static_cast<std::size_t>(2 * ring_slots * width);
+
+    // The vectors, as runs of jobs, placed in order; a vector never straddles two groups. The
+    // groups' storage stays with the thread for its next batch (a group is ~7 KB: allocating
+    // and freeing them every batch cost page faults).
+    thread_local std::vector<std::unique_ptr<MergeGroup>> pool;
+    std::vector<MergeGroup*> groups;
+    const auto new_group = [&]() -> MergeGroup& {
+        if (pool.size() == groups.size()) pool.push_back(std::make_unique<MergeGroup>());
+        MergeGroup& g = *groups.emplace_back(pool[groups.size()].get());
+        g.ring.assign(ring_size, 0.0);
+        g.state.ring = g.ring.data();
+        for (int i = 0; i < width; ++i) {
+            g.job[i] = -1;
+            g.state.idle[i] = 1.0;
+        }
+        g.running = 0;
+        return g;
+    };
+    for (std::size_t begin = 0; begin < jobs.size();) {
+        std::size_t end = begin + 1;
+        while (end < jobs.size() && early.vector[end] == early.vector[begin]) ++end;
+        const int n = static_cast<int>(end - begin);
+        if (n > width)
+            throw std::invalid_argument("rollout_batch_merged: a vector wider than a group");
+        if (groups.empty() || groups.back()->running + n > width) new_group();
+        MergeGroup& g = *groups.back();
+        for (int i = 0; i < n; ++i) {
+            const int lane = g.running + i;
+            const RolloutJob& job = jobs[begin + static_cast<std::size_t>(i)];
+            set_spec(g.state, lane, lane_spec(scenario, job.gains, *job.plant));
+            g.job[lane] = static_cast<int>(begin) + i;
+            g.state.idle[lane] = 0.0;
+        }
+        g.running += n;
+        begin = end;
+    }
+    for (MergeGroup* g : groups)  // idle lanes run a copy of the first (never checked, dropped)
+        for (int i = g->running; i < width; ++i) {
+            copy_lane(*g, i, *g, 0, 0, width);
+            g->job[i] = -1;
+            g->state.idle[i] = 1.0;
+        }
+
+    const std::int64_t span = early.cost.every * chunk_checks;
+    EarlyStop es = early.cost;
+    for (std::int64_t k0 = 0; !groups.empty();) {
+        if (cancel && cancel->load(std::memory_order_relaxed)) return false;
+        const std::int64_t k1 = k0 == 0 ? span + 1 : k0 + span;  // just after a check
+        for (MergeGroup* p : groups) {
+            MergeGroup& g = *p;
+            bool any = false;
+            for (int i = 0; i < width; ++i) {
+                es.first[i] = -1;
+                es.threshold[i] = __builtin_inf();
+                const int j = g.job[i];
+                if (j < 0) continue;
+                const std::size_t u = static_cast<std::size_t>(j);
+                es.first[i] =
+                    i > 0 && g.job[i - 1] >= 0 &&
+                            early.vector[static_cast<std::size_t>(g.job[i - 1])] == early.vector[u]
+                        ? es.first[i - 1]
+                        : i;
+                es.threshold[i] = early.threshold[u];
+                any = any || early.threshold[u] < __builtin_inf();
+            }
+            kernel.rollout_chunk(controller, setup, g.state, k0, k1, any ? &es : nullptr);
+        }
+        // The lanes done (diverged, abandoned, or at N) leave their groups.
+        for (MergeGroup* p : groups)
+            for (int i = 0; i < width; ++i) {
+                MergeGroup& g = *p;
+                const int j = g.job[i];
+                if (j < 0) continue;
+                const LaneOutcome& o = g.state.out[i];
+                if (!(o.diverged || o.abandoned_at >= 0 || g.state.reached_end)) continue;
+                results[static_cast<std::size_t>(j)] = rollout_result(o, setup.metrics);
+                g.job[i] = -1;
+                g.state.idle[i] = 1.0;
+                --g.running;
+            }
+        std::erase_if(groups, [](const MergeGroup* g) { return g->running == 0; });
+        // An idle lane runs a copy of a running one: a lane left where it ended (a pendulum
+        // spinning towards the divergence box, its sines off the fast path) would slow the group.
+        for (MergeGroup* p : groups) {
+            MergeGroup& g = *p;
+            if (g.running == width) continue;
+            int model = 0;
+            while (g.job[model] < 0) ++model;
+            for (int i = 0; i < width; ++i)
+                if (g.job[i] < 0 && g.state.idle[i] > 0.5 &&
+                    g.state.theta[i] != g.state.theta[model]) {
+                    copy_lane(g, i, g, model, ring_slots, width);
+                    g.job[i] = -1;
+                    g.state.idle[i] = 1.0;
+                }
+        }
+        // While the running lanes fit fewer groups, move the emptiest group's vectors into free
+        // runs of lanes elsewhere (a vector's lanes side by side).
+        for (;;) {
+            int total = 0;
+            for (const MergeGroup* g : groups) total += g->running;
+            if (groups.size() <= static_cast<std::size_t>((total + width - 1) / width)) break;
+            std::size_t src = 0;
+            for (std::size_t g = 1; g < groups.size(); ++g)
+                if (groups[g]->running < groups[src]->running) src = g;
+            // plan: each vector of src to a free run of another group
+            struct Move {
+                int from, count;
+                std::size_t group;
+                int to;
+            };
+            std::vector<Move> plan;
+            std::vector<std::array<bool, kMaxBatchWidth>> taken(groups.size());
+            for (std::size_t g = 0; g < groups.size(); ++g)
+                for (int i = 0; i < width; ++i) taken[g][i] = groups[g]->job[i] >= 0;
+            bool fits = true;
+            MergeGroup& s = *groups[src];
+            for (int i = 0; i < width && fits;) {
+                if (s.job[i] < 0) {
+                    ++i;
+                    continue;
+                }
+                int n = 1;
+                while (i + n < width && s.job[i + n] >= 0 &&
+                       early.vector[static_cast<std::size_t>(s.job[i + n])] ==
+                           early.vector[static_cast<std::size_t>(s.job[i])])
+                    ++n;
+                bool placed = false;
+                for (std::size_t g = 0; g < groups.size() && !placed; ++g) {
+                    if (g == src) continue;
+                    for (int to = 0; to + n <= width && !placed; ++to) {
+                        bool free = true;
+                        for (int l = 0; l < n && free; ++l) free = !taken[g][to + l];
+                        if (!free) continue;
+                        for (int l = 0; l < n; ++l) taken[g][to + l] = true;
+                        plan.push_back({i, n, g, to});
+                        placed = true;
+                    }
+                }
+                fits = placed;
+                i += n;
+            }
+            if (!fits) break;
+            for (const Move& m : plan) {
+                MergeGroup& d = *groups[m.group];
+                for (int l = 0; l < m.count; ++l)
+                    copy_lane(d, m.to + l, s, m.from + l, ring_slots, width);
+                d.running += m.count;
+            }
+            groups.erase(groups.begin() + static_cast<std::ptrdiff_t>(src));
+        }
+        k0 = k1;
+    }
+    return true;
 }
 
 }  // namespace pendulum

@@ -158,6 +158,23 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
     // summing only the cost's metrics; a job's result does not depend on its group (nor on the
     // lane width: the one-lane kernel gives the same bits), so the grouping changes no bit.
     const MetricMask wanted = cost_metrics(scenario_);
+    // Job j's result into its slot; returns its particle-steps.
+    const auto take = [&](std::size_t j, const RolloutResult& r) -> std::uint64_t {
+        std::int64_t ended = N;
+        if (r.diverged) {
+            ended = r.diverged_at;
+        } else if (r.abandoned_at >= 0) {
+            ended = r.abandoned_at;
+            (*abandoned)[slots[j]] = 1;
+        } else {
+            per_plant[slots[j]] = weighted_cost(scenario_, r.metrics);
+        }
+        if (regroup) {  // a vector's jobs are all in one task: no other task writes here
+            std::int64_t& v = vector_stop[job_vector[j]];
+            v = std::max(v, ended);
+        }
+        return static_cast<std::uint64_t>(ended);
+    };
     const auto run_group = [&](std::size_t group) {
         const std::size_t first = group * width;
         const auto group_jobs =
@@ -177,27 +194,67 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
             results[0] = rollout(scenario_, controller_, group_jobs[0].gains, *group_jobs[0].plant);
         }
         std::uint64_t steps = 0;
-        for (std::size_t j = 0; j < group_jobs.size(); ++j) {
-            const RolloutResult& r = results[j];
-            std::int64_t ended = N;
-            if (r.diverged) {
-                ended = r.diverged_at;
-            } else if (r.abandoned_at >= 0) {
-                ended = r.abandoned_at;
-                (*abandoned)[slots[first + j]] = 1;
-            } else {
-                per_plant[slots[first + j]] = weighted_cost(scenario_, r.metrics);
-            }
-            steps += static_cast<std::uint64_t>(ended);
-            if (regroup) {  // a vector's jobs are all in this group: no other task writes here
-                std::int64_t& v = vector_stop[job_vector[first + j]];
-                v = std::max(v, ended);
-            }
-        }
+        for (std::size_t j = 0; j < group_jobs.size(); ++j) steps += take(first + j, results[j]);
         particle_steps_.fetch_add(steps, std::memory_order_relaxed);
     };
-    const std::size_t groups = (jobs.size() + width - 1) / width;
-    run_groups(*arena_, cancel_, groups, run_group);
+    // Merging (zoh): the vectors, longest first as ordered above, are dealt to one shard per
+    // thread, each to the shard with the least work expected from the previous batch's ends
+    // (lanes × samples); a shard runs its lanes in groups that merge as lanes finish
+    // (rollout_batch_merged). Only the order of the work depends on the split.
+    const bool merge = regroup && merge_ && scenario_.mode == SimulationMode::zoh &&
+                       std::any_of(job_threshold.begin(), job_threshold.end(),
+                                   [](double t) { return t < kAbandoned; });
+    if (merge) {
+        const std::size_t shards =
+            std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(threads_),
+                                                           (jobs.size() + width - 1) / width));
+        std::vector<std::vector<std::size_t>> shard_jobs(shards);
+        std::vector<double> load(shards, 0.0);
+        {
+            std::lock_guard lock(stop_hint_mutex_);
+            const bool hinted = stop_hint_.size() == count;
+            for (std::size_t begin = 0; begin < jobs.size();) {
+                std::size_t end = begin + 1;
+                while (end < jobs.size() && job_vector[end] == job_vector[begin]) ++end;
+                const std::size_t s = static_cast<std::size_t>(
+                    std::min_element(load.begin(), load.end()) - load.begin());
+                const double length = hinted ? static_cast<double>(stop_hint_[job_vector[begin]])
+                                             : static_cast<double>(N);
+                load[s] += length * static_cast<double>(end - begin);
+                for (std::size_t j = begin; j < end; ++j) shard_jobs[s].push_back(j);
+                begin = end;
+            }
+        }
+        std::atomic<bool> stopped{false};
+        const auto run_shard = [&](std::size_t shard) {
+            const auto& mine = shard_jobs[shard];
+            std::vector<RolloutJob> sj;
+            std::vector<std::size_t> sv;
+            std::vector<double> st;
+            for (std::size_t j : mine) {
+                sj.push_back(jobs[j]);
+                sv.push_back(job_vector[j]);
+                st.push_back(job_threshold[j]);
+            }
+            std::vector<RolloutResult> results(mine.size());
+            BatchEarlyStop shard_early = batch_early;
+            shard_early.vector = sv;
+            shard_early.threshold = st;
+            if (!rollout_batch_merged(scenario_, controller_, sj, results, shard_early,
+                                      kMergeChecks, simd_target_, wanted, cancel_)) {
+                stopped.store(true, std::memory_order_relaxed);
+                return;
+            }
+            std::uint64_t steps = 0;
+            for (std::size_t i = 0; i < mine.size(); ++i) steps += take(mine[i], results[i]);
+            particle_steps_.fetch_add(steps, std::memory_order_relaxed);
+        };
+        run_groups(*arena_, cancel_, shards, run_shard);
+        if (stopped.load()) throw BatchCancelled();
+    } else {
+        const std::size_t groups = (jobs.size() + width - 1) / width;
+        run_groups(*arena_, cancel_, groups, run_group);
+    }
     if (regroup) {
         std::lock_guard lock(stop_hint_mutex_);
         stop_hint_ = std::move(vector_stop);

@@ -69,6 +69,12 @@ class CostEngine {
     // benchmarks/rollout_bench.cpp). Changes no decision, only the work.
     static constexpr std::int64_t kEarlyStopEvery = 32;
     void set_early_stop_every(std::int64_t k);
+    // Early stop in zoh merges the still-running lanes of a batch across SIMD groups
+    // (rollout_batch_merged; docs/optimisation.md §9), every kMergeChecks checks; off: each group
+    // runs until its last lane is done. Changes no result, only the work.
+    static constexpr int kMergeChecks = 1;
+    void set_early_stop_merging(bool on) { merge_ = on; }
+    bool early_stop_merging() const { return merge_; }
 
     // Evaluations abandoned by early stop (counted in evaluations() too), and the particle-steps
     // simulated: per (gain vector, plant) job, the steps until its end, its divergence or its
@@ -138,6 +144,7 @@ class CostEngine {
     std::atomic<std::uint64_t> particle_steps_{0};
     bool monotone_cost_ = false;
     bool early_stop_ = true;
+    bool merge_ = true;
     std::int64_t early_stop_every_ = kEarlyStopEvery;
     const std::atomic<bool>* cancel_ = nullptr;
     // Per gain vector of the last batch with thresholds, the sample where its last job ended

@@ -297,3 +297,164 @@ TEST(EarlyStop, RegroupingByThePreviousBatchChangesNoResult) {
         }
     }
 }
+
+namespace {
+
+// Empty when `a` (merged) has the bits of `b` (the scalar rollout), else the first difference.
+std::string merged_difference(const RolloutResult& a, const RolloutResult& b) {
+    if (a.diverged != b.diverged || a.diverged_at != b.diverged_at)
+        return "diverged " + std::to_string(a.diverged) + "@" + std::to_string(a.diverged_at) +
+               " vs " + std::to_string(b.diverged) + "@" + std::to_string(b.diverged_at);
+    if (a.diverged) return "";
+    for (Metric m : kAllMetrics) {
+        const auto x = a.metrics.get(m), y = b.metrics.get(m);
+        if (x.has_value() != y.has_value() || (x && !same_bits(*x, *y)))
+            return std::string(metric_name(m)) + " differs";
+    }
+    return "";
+}
+
+struct MergeCount {
+    std::size_t exact = 0, abandoned = 0, diverged = 0, late = 0;
+};
+
+// rollout_batch_merged on every target against two independent references: each job that is not
+// abandoned has the bits of the scalar `rollout` of its pair (wherever its lane went), each
+// abandoned vector's exact cost (an engine without early stop) is at or above its threshold, and
+// the abandonments (job, sample) are those of rollout_batch, whose groups never merge. 37 vectors
+// (a part-filled last group), gains in the box and, every 6th vector, out of it (divergence mid-
+// run), thresholds from 5 % to 150 % of the exact cost, some +inf and some 0.
+void expect_merged_matches_scalar(const Scenario& s, ControllerKind kind, std::int64_t every,
+                                  int chunk_checks, MergeCount& count) {
+    SCOPED_TRACE(std::string(s.name) + "/" + std::string(controller_name(kind)) + " every " +
+                 std::to_string(every) + " chunk " + std::to_string(chunk_checks));
+    const std::size_t n = 37;
+    const std::size_t dim = controller_info(kind).dimension();
+    auto gains = random_gains(kind, n, 19);
+    for (std::size_t i = 0; i < n; i += 6)
+        for (std::size_t j = 0; j < dim; ++j) gains[i * dim + j] *= -4.0;
+    CostEngine exact(s, kind, 1);
+    exact.set_early_stop(false);
+    std::vector<double> c(n);
+    exact.evaluate(gains, c);
+    const auto plants = simulated_plants(s);
+    std::vector<RolloutJob> jobs;
+    std::vector<std::size_t> vector;
+    std::vector<double> threshold;
+    for (std::size_t i = 0; i < n; ++i) {
+        double t = c[i] * (0.05 + 1.45 * static_cast<double>((i * 7) % n) / n);
+        if (i % 9 == 4) t = HUGE_VAL;
+        if (i % 11 == 3) t = 0.0;
+        if (!(t <= CostEngine::kDivergencePenalty)) t = HUGE_VAL;
+        for (const auto& p : plants) {
+            jobs.push_back({std::span(gains).subspan(i * dim, dim), &p});
+            vector.push_back(i);
+            threshold.push_back(t);
+        }
+    }
+    BatchEarlyStop early{};
+    early.cost.every = every;
+    early.cost.terms = static_cast<int>(s.cost.size());
+    for (int t = 0; t < early.cost.terms; ++t) {
+        early.cost.metric[t] = s.cost[static_cast<std::size_t>(t)].metric;
+        early.cost.weight[t] = s.cost[static_cast<std::size_t>(t)].weight;
+    }
+    early.cost.mean = s.aggregate == Aggregate::mean;
+    early.cost.plants = static_cast<double>(plants.size());
+    early.vector = vector;
+    early.threshold = threshold;
+    std::vector<RolloutResult> scalar;
+    for (const auto& j : jobs) scalar.push_back(rollout(s, kind, j.gains, *j.plant));
+    for (SimdTarget target : available_simd_targets()) {
+        SCOPED_TRACE(std::string(simd_target_name(target)));
+        ASSERT_EQ(batch_width(target) % static_cast<int>(plants.size()), 0);
+        std::vector<RolloutResult> merged(jobs.size()), grouped(jobs.size());
+        ASSERT_TRUE(rollout_batch_merged(s, kind, jobs, merged, early, chunk_checks, target));
+        rollout_batch(s, kind, jobs, grouped, target, kEveryMetric, &early);
+        int mismatches = 0;
+        for (std::size_t j = 0; j < jobs.size(); ++j) {
+            EXPECT_EQ(merged[j].abandoned_at, grouped[j].abandoned_at) << "job " << j;
+            EXPECT_EQ(merged[j].diverged, grouped[j].diverged) << "job " << j;
+            if (merged[j].abandoned_at >= 0) {
+                EXPECT_GE(c[vector[j]], threshold[j]) << "job " << j;
+                continue;
+            }
+            const std::string d = merged_difference(merged[j], scalar[j]);
+            if (!d.empty() && ++mismatches <= 3) ADD_FAILURE() << "job " << j << ": " << d;
+        }
+        EXPECT_EQ(mismatches, 0);
+        for (std::size_t j = 0; j < jobs.size(); ++j) {
+            if (merged[j].abandoned_at >= 0) {
+                ++count.abandoned;
+                if (merged[j].abandoned_at > s.steps / 2) ++count.late;
+            } else if (merged[j].diverged) {
+                ++count.diverged;
+            } else {
+                ++count.exact;
+            }
+        }
+    }
+}
+
+}  // namespace
+
+// Early stop's merging of still-running lanes across groups (rollout_batch_merged): every law, in
+// zoh on one plant (paper-load) and eight (hardware-robust, the mean; and max with a sensor that
+// delays and quantises), with a check every 4 or 7 samples and chunks of 1 or 3 checks, so lanes
+// move between slots and groups many times.
+TEST(EarlyStopMerging, EveryJobHasTheScalarBitsWhereverItsLaneGoes) {
+    MergeCount count;
+    Scenario sensed = load("hardware-robust");
+    sensed.aggregate = Aggregate::max;
+    sensed.sensor.present = true;
+    sensed.sensor.delay = 3;
+    sensed.sensor.quantization = 0.0015;
+    for (const auto& info : all_controllers()) {
+        expect_merged_matches_scalar(load("paper-load"), info.kind, 4, 1, count);
+        expect_merged_matches_scalar(load("hardware-robust"), info.kind, 7, 3, count);
+        expect_merged_matches_scalar(sensed, info.kind, 4, 1, count);
+    }
+    // not vacuous: lanes ended early and late, ran to the end, and diverged
+    EXPECT_GT(count.abandoned, 100u);
+    EXPECT_GT(count.late, 10u);
+    EXPECT_GT(count.exact, 100u);
+    EXPECT_GT(count.diverged, 10u);
+}
+
+// The engine with and without merging: the same costs, abandonments and particle-steps, on 1
+// and 2 threads, on one plant and eight, over two batches (the second split by the first's ends).
+TEST(EarlyStopMerging, TheEngineGivesTheSameBatchesWithAndWithout) {
+    for (const char* name : {"hardware-robust", "paper-load"})
+        for (int threads : {1, 2}) {
+            SCOPED_TRACE(std::string(name) + " threads " + std::to_string(threads));
+            const Scenario s = load(name);
+            const ControllerKind kind = controller_kind("astsmc");
+            const std::size_t n = 30;
+            const auto first = random_gains(kind, n, 8), second = random_gains(kind, n, 9);
+            CostEngine exact(s, kind, threads);
+            exact.set_early_stop(false);
+            std::vector<double> c(n);
+            exact.evaluate(first, c);
+            std::vector<double> thr(n);
+            for (std::size_t i = 0; i < n; ++i) thr[i] = c[i] * (0.1 + 1.2 * ((i * 7) % n) / n);
+            std::vector<double> f[2][2];
+            std::uint64_t steps[2], abandoned[2];
+            for (int merge = 0; merge < 2; ++merge) {
+                CostEngine engine(s, kind, threads);
+                engine.set_early_stop_merging(merge == 1);
+                for (int b = 0; b < 2; ++b) {
+                    f[merge][b].resize(n);
+                    engine.evaluate(b == 0 ? first : second, thr, f[merge][b]);
+                }
+                steps[merge] = engine.particle_steps();
+                abandoned[merge] = engine.abandoned();
+            }
+            for (int b = 0; b < 2; ++b)
+                for (std::size_t i = 0; i < n; ++i)
+                    EXPECT_TRUE(same_bits(f[0][b][i], f[1][b][i]))
+                        << "batch " << b << " vector " << i;
+            EXPECT_EQ(steps[0], steps[1]);
+            EXPECT_EQ(abandoned[0], abandoned[1]);
+            EXPECT_GT(abandoned[1], 0u);
+        }
+}
