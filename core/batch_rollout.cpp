@@ -228,10 +228,13 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
             g->state.idle[i] = 1.0;
         }
 
-    const std::int64_t span = early.cost.every * chunk_checks;
+    // A chunk is one check long after a round in which a lane ended, else twice the last one,
+    // up to chunk_checks: where lanes rarely end early, the groups' set-up is paid less often.
+    int checks = 1;
     EarlyStop es = early.cost;
     for (std::int64_t k0 = 0; !groups.empty();) {
         if (cancel && cancel->load(std::memory_order_relaxed)) return false;
+        const std::int64_t span = early.cost.every * checks;
         const std::int64_t k1 = k0 == 0 ? span + 1 : k0 + span;  // just after a check
         for (MergeGroup* p : groups) {
             MergeGroup& g = *p;
@@ -253,6 +256,7 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
             kernel.rollout_chunk(controller, setup, g.state, k0, k1, any ? &es : nullptr);
         }
         // The lanes done (diverged, abandoned, or at N) leave their groups.
+        bool ended = false;
         for (MergeGroup* p : groups)
             for (int i = 0; i < width; ++i) {
                 MergeGroup& g = *p;
@@ -264,7 +268,9 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
                 g.job[i] = -1;
                 g.state.idle[i] = 1.0;
                 --g.running;
+                ended = true;
             }
+        checks = ended ? 1 : std::min(2 * checks, chunk_checks);
         std::erase_if(groups, [](const MergeGroup* g) { return g->running == 0; });
         // An idle lane runs a copy of a running one: a lane left where it ended (a pendulum
         // spinning towards the divergence box, its sines off the fast path) would slow the group.

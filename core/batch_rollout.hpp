@@ -55,13 +55,14 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
 
 // rollout_batch with early stop, merging the still-running lanes across groups (zoh only; docs/
 // optimisation.md §9): the jobs start in groups of batch_width(target) in their order, every
-// group at the same sample; after every `chunk_checks` checks the finished lanes leave their
-// groups, and while fewer groups could hold the running ones, the emptiest group's vectors move
-// into the others' free lanes. A vector's jobs (consecutive, at most batch_width of them) stay
-// side by side in one group, so its bound is aggregated as rollout_batch aggregates it, over all
-// its plants, and each job's result is the bits rollout_batch gives it: a lane's whole state
-// moves with it, and the kernel is lane-agnostic. Serial; returns false, with `results`
-// incomplete, once *cancel is set (checked between chunks; nullptr: never).
+// group at the same sample; after every chunk of checks (one after a chunk in which a lane
+// ended, else twice the last, at most `chunk_checks`) the finished lanes leave their groups, and
+// while fewer groups could hold the running ones, the emptiest group's vectors move into the
+// others' free lanes. A vector's jobs (consecutive, at most batch_width of them) stay side by side
+// in one group, so its bound is aggregated as rollout_batch aggregates it, over all its plants, and
+// each job's result is the bits rollout_batch gives it: a lane's whole state moves with it, and the
+// kernel is lane-agnostic. Serial; returns false, with `results` incomplete, once *cancel is set
+// (checked between chunks; nullptr: never).
 bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
                           std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
                           const BatchEarlyStop& early, int chunk_checks = 1,

@@ -70,9 +70,11 @@ class CostEngine {
     static constexpr std::int64_t kEarlyStopEvery = 32;
     void set_early_stop_every(std::int64_t k);
     // Early stop in zoh merges the still-running lanes of a batch across SIMD groups
-    // (rollout_batch_merged; docs/optimisation.md §9), every kMergeChecks checks; off: each group
-    // runs until its last lane is done. Changes no result, only the work.
-    static constexpr int kMergeChecks = 1;
+    // (rollout_batch_merged; docs/optimisation.md §9) after a chunk of 1 to kMergeChecks checks
+    // (measured in benchmarks/rollout_bench.cpp: 1 cost paper-nominal, where lanes rarely end
+    // early, 3-4 % for the groups' set-up); off: each group runs until its last lane is done.
+    // Changes no result, only the work.
+    static constexpr int kMergeChecks = 8;
     void set_early_stop_merging(bool on) { merge_ = on; }
     bool early_stop_merging() const { return merge_; }
 
