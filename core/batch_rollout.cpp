@@ -4,7 +4,9 @@
 #include <array>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include "core/batch_kernel.hpp"
 #include "core/rollout_setup.hpp"
@@ -130,7 +132,34 @@ struct MergeGroup {
     std::vector<double> ring;
     int job[kMaxBatchWidth];
     int running;  // lanes with a job
+    std::size_t pool_slot;
+    // Set when handed to another shard (MergeShare): where it is, its checks, its results.
+    std::int64_t k;
+    EarlyStop es;
+    bool checked;
+    RolloutResult* results;
 };
+
+}  // namespace
+
+struct MergeShare::Impl {
+    std::mutex mutex;
+    std::vector<std::unique_ptr<MergeGroup>> offered;
+    int waiting = 0;  // shards out of work, waiting for a group nobody has promised them yet
+    int running = 0;  // shards still running their own groups
+    std::atomic<int> waiting_hint{0};
+    std::size_t handed = 0;
+};
+
+MergeShare::MergeShare() : impl_(std::make_unique<Impl>()) {}
+MergeShare::~MergeShare() = default;
+
+std::size_t MergeShare::groups_handed() const {
+    const std::lock_guard lock(impl_->mutex);
+    return impl_->handed;
+}
+
+namespace {
 
 // Copies lane `from` of `src` to lane `to` of `dst`: everything the kernel keeps per lane.
 void copy_lane(MergeGroup& dst, int to, const MergeGroup& src, int from, std::int64_t ring_slots,
@@ -167,7 +196,7 @@ void set_spec(GroupState& g, int lane, const LaneSpec& spec) {
 bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
                           std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
                           const BatchEarlyStop& early, int chunk_checks, SimdTarget target,
-                          MetricMask wanted, const std::atomic<bool>* cancel) {
+                          MetricMask wanted, const std::atomic<bool>* cancel, MergeShare* share) {
     controller_info(controller);  // throws for an unknown kind
     if (results.size() != jobs.size())
         throw std::invalid_argument("rollout_batch_merged: one result per job");
@@ -189,11 +218,15 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
     // The vectors, as runs of jobs, placed in order; a vector never straddles two groups. The
     // groups' storage stays with the thread for its next batch (a group is ~7 KB: allocating
     // and freeing them every batch cost page faults).
+    // A group handed to another shard takes its storage along (the pool gets a new one).
     thread_local std::vector<std::unique_ptr<MergeGroup>> pool;
     std::vector<MergeGroup*> groups;
     const auto new_group = [&]() -> MergeGroup& {
-        if (pool.size() == groups.size()) pool.push_back(std::make_unique<MergeGroup>());
-        MergeGroup& g = *groups.emplace_back(pool[groups.size()].get());
+        if (pool.size() == groups.size()) pool.push_back(nullptr);
+        auto& slot = pool[groups.size()];
+        if (!slot) slot = std::make_unique<MergeGroup>();
+        slot->pool_slot = groups.size();
+        MergeGroup& g = *groups.emplace_back(slot.get());
         g.ring.assign(ring_size, 0.0);
         g.state.ring = g.ring.data();
         for (int i = 0; i < width; ++i) {
@@ -231,29 +264,61 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
     // A chunk is one check long after a round in which a lane ended, else twice the last one,
     // up to chunk_checks: where lanes rarely end early, the groups' set-up is paid less often.
     int checks = 1;
-    EarlyStop es = early.cost;
+    EarlyStop chunk_es = early.cost;
+    // A group's checks: its vectors' thresholds, lanes of one vector side by side. False: none.
+    const auto checks_of = [&](const MergeGroup& g, EarlyStop& into) {
+        bool any = false;
+        for (int i = 0; i < width; ++i) {
+            into.first[i] = -1;
+            into.threshold[i] = __builtin_inf();
+            const int j = g.job[i];
+            if (j < 0) continue;
+            const std::size_t u = static_cast<std::size_t>(j);
+            into.first[i] =
+                i > 0 && g.job[i - 1] >= 0 &&
+                        early.vector[static_cast<std::size_t>(g.job[i - 1])] == early.vector[u]
+                    ? into.first[i - 1]
+                    : i;
+            into.threshold[i] = early.threshold[u];
+            any = any || early.threshold[u] < __builtin_inf();
+        }
+        return any;
+    };
+    MergeShare::Impl* const sh = share ? &share->impl() : nullptr;
+    if (sh) {
+        const std::lock_guard lock(sh->mutex);
+        ++sh->running;
+    }
+    bool cancelled = false;
     for (std::int64_t k0 = 0; !groups.empty();) {
-        if (cancel && cancel->load(std::memory_order_relaxed)) return false;
+        if (cancel && cancel->load(std::memory_order_relaxed)) {
+            cancelled = true;
+            break;
+        }
+        // A shard out of work waits: hand it the group with the most running lanes, to run on
+        // its own to the end.
+        if (sh && groups.size() >= 2 && sh->waiting_hint.load(std::memory_order_relaxed) > 0) {
+            const std::lock_guard lock(sh->mutex);
+            if (sh->waiting > 0) {
+                sh->waiting_hint.store(--sh->waiting, std::memory_order_relaxed);
+                std::size_t give = 0;
+                for (std::size_t g = 1; g < groups.size(); ++g)
+                    if (groups[g]->running > groups[give]->running) give = g;
+                MergeGroup& g = *groups[give];
+                g.k = k0;
+                g.es = early.cost;
+                g.checked = checks_of(g, g.es);
+                g.results = results.data();
+                sh->offered.push_back(std::move(pool[g.pool_slot]));
+                ++sh->handed;
+                groups.erase(groups.begin() + static_cast<std::ptrdiff_t>(give));
+            }
+        }
         const std::int64_t span = early.cost.every * checks;
         const std::int64_t k1 = k0 == 0 ? span + 1 : k0 + span;  // just after a check
         for (MergeGroup* p : groups) {
-            MergeGroup& g = *p;
-            bool any = false;
-            for (int i = 0; i < width; ++i) {
-                es.first[i] = -1;
-                es.threshold[i] = __builtin_inf();
-                const int j = g.job[i];
-                if (j < 0) continue;
-                const std::size_t u = static_cast<std::size_t>(j);
-                es.first[i] =
-                    i > 0 && g.job[i - 1] >= 0 &&
-                            early.vector[static_cast<std::size_t>(g.job[i - 1])] == early.vector[u]
-                        ? es.first[i - 1]
-                        : i;
-                es.threshold[i] = early.threshold[u];
-                any = any || early.threshold[u] < __builtin_inf();
-            }
-            kernel.rollout_chunk(controller, setup, g.state, k0, k1, any ? &es : nullptr);
+            const bool any = checks_of(*p, chunk_es);
+            kernel.rollout_chunk(controller, setup, p->state, k0, k1, any ? &chunk_es : nullptr);
         }
         // The lanes done (diverged, abandoned, or at N) leave their groups.
         bool ended = false;
@@ -344,6 +409,32 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
         }
         k0 = k1;
     }
+    if (!sh) return !cancelled;
+    // Out of work: run the groups other shards hand over, until no shard runs its own.
+    std::unique_lock lock(sh->mutex);
+    --sh->running;
+    if (cancelled) return false;
+    sh->waiting_hint.store(++sh->waiting, std::memory_order_relaxed);
+    for (;;) {
+        if (!sh->offered.empty()) {
+            const std::unique_ptr<MergeGroup> g = std::move(sh->offered.back());
+            sh->offered.pop_back();
+            lock.unlock();
+            kernel.rollout_chunk(controller, setup, g->state, g->k, setup.steps + 1,
+                                 g->checked ? &g->es : nullptr);
+            for (int i = 0; i < width; ++i)
+                if (g->job[i] >= 0)
+                    g->results[g->job[i]] = rollout_result(g->state.out[i], setup.metrics);
+            lock.lock();
+            sh->waiting_hint.store(++sh->waiting, std::memory_order_relaxed);
+            continue;
+        }
+        if (sh->running == 0) break;
+        lock.unlock();
+        std::this_thread::yield();
+        lock.lock();
+    }
+    sh->waiting_hint.store(--sh->waiting, std::memory_order_relaxed);
     return true;
 }
 

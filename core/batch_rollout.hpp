@@ -4,6 +4,7 @@
 // (core/rollout_kernel.hpp) at width W, so each job's result is bit-identical to `rollout` of the
 // same pair, whatever its position in the batch and whatever the other lanes do.
 #include <atomic>
+#include <memory>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -63,11 +64,32 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
 // each job's result is the bits rollout_batch gives it: a lane's whole state moves with it, and the
 // kernel is lane-agnostic. Serial; returns false, with `results` incomplete, once *cancel is set
 // (checked between chunks; nullptr: never).
+// Lets the shards of one batch (rollout_batch_merged called on several threads at once, one
+// MergeShare for all) hand work to a shard that has run out of its own: while one waits, a shard
+// with two groups or more gives it the group with the most running lanes, which it runs on its
+// own to the end (no result depends on where a group runs). A shard with no work left waits,
+// yielding, until no shard runs its own groups; one that has not started yet when the others end
+// runs alone.
+class MergeShare {
+  public:
+    MergeShare();
+    ~MergeShare();
+    MergeShare(const MergeShare&) = delete;
+    MergeShare& operator=(const MergeShare&) = delete;
+    // Groups handed from one shard to another so far.
+    std::size_t groups_handed() const;
+    struct Impl;
+    Impl& impl() { return *impl_; }
+
+  private:
+    std::unique_ptr<Impl> impl_;
+};
+
 bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
                           std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
                           const BatchEarlyStop& early, int chunk_checks = 1,
                           SimdTarget target = default_simd_target(),
                           MetricMask wanted = kEveryMetric,
-                          const std::atomic<bool>* cancel = nullptr);
+                          const std::atomic<bool>* cancel = nullptr, MergeShare* share = nullptr);
 
 }  // namespace pendulum

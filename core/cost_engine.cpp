@@ -225,32 +225,43 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
                 begin = end;
             }
         }
+        // Each shard's jobs, thresholds and results live until every shard is done: a shard out
+        // of work runs groups the others hand it (MergeShare), writing into their results.
+        struct Shard {
+            std::vector<RolloutJob> jobs;
+            std::vector<std::size_t> vector;
+            std::vector<double> threshold;
+            std::vector<RolloutResult> results;
+            BatchEarlyStop early;
+        };
+        std::vector<Shard> shard(shards);
+        for (std::size_t i = 0; i < shards; ++i) {
+            Shard& sh = shard[i];
+            for (std::size_t j : shard_jobs[i]) {
+                sh.jobs.push_back(jobs[j]);
+                sh.vector.push_back(job_vector[j]);
+                sh.threshold.push_back(job_threshold[j]);
+            }
+            sh.results.resize(sh.jobs.size());
+            sh.early = batch_early;
+            sh.early.vector = sh.vector;
+            sh.early.threshold = sh.threshold;
+        }
+        MergeShare share;
         std::atomic<bool> stopped{false};
-        const auto run_shard = [&](std::size_t shard) {
-            const auto& mine = shard_jobs[shard];
-            std::vector<RolloutJob> sj;
-            std::vector<std::size_t> sv;
-            std::vector<double> st;
-            for (std::size_t j : mine) {
-                sj.push_back(jobs[j]);
-                sv.push_back(job_vector[j]);
-                st.push_back(job_threshold[j]);
-            }
-            std::vector<RolloutResult> results(mine.size());
-            BatchEarlyStop shard_early = batch_early;
-            shard_early.vector = sv;
-            shard_early.threshold = st;
-            if (!rollout_batch_merged(scenario_, controller_, sj, results, shard_early,
-                                      kMergeChecks, simd_target_, wanted, cancel_)) {
+        const auto run_shard = [&](std::size_t i) {
+            Shard& sh = shard[i];
+            if (!rollout_batch_merged(scenario_, controller_, sh.jobs, sh.results, sh.early,
+                                      kMergeChecks, simd_target_, wanted, cancel_, &share))
                 stopped.store(true, std::memory_order_relaxed);
-                return;
-            }
-            std::uint64_t steps = 0;
-            for (std::size_t i = 0; i < mine.size(); ++i) steps += take(mine[i], results[i]);
-            particle_steps_.fetch_add(steps, std::memory_order_relaxed);
         };
         run_groups(*arena_, cancel_, shards, run_shard);
         if (stopped.load()) throw BatchCancelled();
+        std::uint64_t steps = 0;
+        for (std::size_t i = 0; i < shards; ++i)
+            for (std::size_t j = 0; j < shard_jobs[i].size(); ++j)
+                steps += take(shard_jobs[i][j], shard[i].results[j]);
+        particle_steps_.fetch_add(steps, std::memory_order_relaxed);
     } else {
         const std::size_t groups = (jobs.size() + width - 1) / width;
         run_groups(*arena_, cancel_, groups, run_group);

@@ -8,9 +8,11 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <thread>
 
 #include "apps/tuning/tuning.hpp"
 #include "core/batch_rollout.hpp"
@@ -457,4 +459,76 @@ TEST(EarlyStopMerging, TheEngineGivesTheSameBatchesWithAndWithout) {
             EXPECT_EQ(abandoned[0], abandoned[1]);
             EXPECT_GT(abandoned[1], 0u);
         }
+}
+
+// Two shards of one batch on two threads (MergeShare): one starts a little after the other and is
+// done at its first check, then waits; the other (ten groups of paper-load's single-plant jobs,
+// never abandoned) hands it groups to run to their end. Every job keeps the scalar rollout's bits
+// wherever it ran. Whether a group is handed over depends on the threads' timing: up to five
+// tries, each checked, at least one with a handover.
+TEST(EarlyStopMerging, AShardOutOfWorkRunsAGroupAnotherHandsIt) {
+    const Scenario s = load("paper-load");
+    const ControllerKind kind = controller_kind("stsmc");
+    const std::size_t dim = controller_info(kind).dimension();
+    const auto plants = simulated_plants(s);
+    ASSERT_EQ(plants.size(), 1u);
+    const std::size_t n = 10 * static_cast<std::size_t>(batch_width()) + 1;
+    const auto gains = random_gains(kind, n, 23);
+    struct Shard {
+        std::vector<RolloutJob> jobs;
+        std::vector<std::size_t> vector;
+        std::vector<double> threshold;
+        std::vector<RolloutResult> results;
+        BatchEarlyStop early{};
+    } shard[2];
+    for (std::size_t i = 0; i < n; ++i) {
+        Shard& sh = shard[i == 0 ? 0 : 1];
+        sh.jobs.push_back({std::span(gains).subspan(i * dim, dim), &plants[0]});
+        sh.vector.push_back(i);
+        sh.threshold.push_back(i == 0 ? 0.0 : HUGE_VAL);
+    }
+    for (Shard& sh : shard) {
+        sh.results.resize(sh.jobs.size());
+        sh.early.cost.every = 4;
+        sh.early.cost.terms = static_cast<int>(s.cost.size());
+        for (int t = 0; t < sh.early.cost.terms; ++t) {
+            sh.early.cost.metric[t] = s.cost[static_cast<std::size_t>(t)].metric;
+            sh.early.cost.weight[t] = s.cost[static_cast<std::size_t>(t)].weight;
+        }
+        sh.early.cost.mean = s.aggregate == Aggregate::mean;
+        sh.early.cost.plants = 1.0;
+        sh.early.vector = sh.vector;
+        sh.early.threshold = sh.threshold;
+    }
+    std::vector<RolloutResult> scalar;
+    for (const RolloutJob& job : shard[1].jobs)
+        scalar.push_back(rollout(s, kind, job.gains, *job.plant));
+    std::size_t handed = 0;
+    for (int attempt = 0; attempt < 5 && handed == 0; ++attempt) {
+        MergeShare share;
+        bool ok[2] = {false, false};
+        {
+            std::atomic<bool> started{false};
+            std::jthread other([&] {
+                started.store(true);
+                ok[1] =
+                    rollout_batch_merged(s, kind, shard[1].jobs, shard[1].results, shard[1].early,
+                                         8, default_simd_target(), kEveryMetric, nullptr, &share);
+            });
+            while (!started.load()) std::this_thread::yield();
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+            ok[0] = rollout_batch_merged(s, kind, shard[0].jobs, shard[0].results, shard[0].early,
+                                         8, default_simd_target(), kEveryMetric, nullptr, &share);
+        }
+        EXPECT_TRUE(ok[0] && ok[1]);
+        handed = share.groups_handed();
+        EXPECT_EQ(shard[0].results[0].abandoned_at, 4);
+        int mismatches = 0;
+        for (std::size_t j = 0; j < shard[1].jobs.size(); ++j) {
+            const std::string d = merged_difference(shard[1].results[j], scalar[j]);
+            if (!d.empty() && ++mismatches <= 3) ADD_FAILURE() << "job " << j << ": " << d;
+        }
+        EXPECT_EQ(mismatches, 0) << "attempt " << attempt << ", " << handed << " groups handed";
+    }
+    EXPECT_GE(handed, 1u) << "no group was handed over in five tries: the test was vacuous";
 }
