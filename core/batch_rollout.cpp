@@ -285,10 +285,25 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
         return any;
     };
     MergeShare::Impl* const sh = share ? &share->impl() : nullptr;
-    if (sh) {
-        const std::lock_guard lock(sh->mutex);
-        ++sh->running;
-    }
+    // Counted as running until its own groups are done, or it leaves by an exception (so that
+    // no other shard waits on it for ever).
+    struct Running {
+        MergeShare::Impl* sh;
+        explicit Running(MergeShare::Impl* s) : sh(s) {
+            if (!sh) return;
+            const std::lock_guard lock(sh->mutex);
+            ++sh->running;
+        }
+        void end() {
+            if (!sh) return;
+            const std::lock_guard lock(sh->mutex);
+            --sh->running;
+            sh = nullptr;
+        }
+        ~Running() { end(); }
+        Running(const Running&) = delete;
+        Running& operator=(const Running&) = delete;
+    } running(sh);
     bool cancelled = false;
     for (std::int64_t k0 = 0; !groups.empty();) {
         if (cancel && cancel->load(std::memory_order_relaxed)) {
@@ -409,11 +424,10 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
         }
         k0 = k1;
     }
-    if (!sh) return !cancelled;
+    running.end();
+    if (!sh || cancelled) return !cancelled;
     // Out of work: run the groups other shards hand over, until no shard runs its own.
     std::unique_lock lock(sh->mutex);
-    --sh->running;
-    if (cancelled) return false;
     sh->waiting_hint.store(++sh->waiting, std::memory_order_relaxed);
     for (;;) {
         if (!sh->offered.empty()) {
