@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -144,9 +146,10 @@ struct MergeGroup {
 
 struct MergeShare::Impl {
     std::mutex mutex;
+    std::condition_variable wake;  // a group offered, or no shard left that could offer one
     std::vector<std::unique_ptr<MergeGroup>> offered;
     int waiting = 0;  // shards out of work, waiting for a group nobody has promised them yet
-    int running = 0;  // shards still running their own groups
+    int running = 0;  // shards that may still hand a group over (two of their own or more)
     std::atomic<int> waiting_hint{0};
     std::size_t handed = 0;
 };
@@ -285,8 +288,8 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
         return any;
     };
     MergeShare::Impl* const sh = share ? &share->impl() : nullptr;
-    // Counted as running until its own groups are done, or it leaves by an exception (so that
-    // no other shard waits on it for ever).
+    // Counted while it may hand a group over: from the start if it has two or more, until it has
+    // fewer (they never grow), or it leaves by an exception (no shard waits on it for ever).
     struct Running {
         MergeShare::Impl* sh;
         explicit Running(MergeShare::Impl* s) : sh(s) {
@@ -296,14 +299,17 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
         }
         void end() {
             if (!sh) return;
-            const std::lock_guard lock(sh->mutex);
-            --sh->running;
+            {
+                const std::lock_guard lock(sh->mutex);
+                --sh->running;
+            }
+            sh->wake.notify_all();
             sh = nullptr;
         }
         ~Running() { end(); }
         Running(const Running&) = delete;
         Running& operator=(const Running&) = delete;
-    } running(sh);
+    } running(groups.size() >= 2 ? sh : nullptr);
     bool cancelled = false;
     for (std::int64_t k0 = 0; !groups.empty();) {
         if (cancel && cancel->load(std::memory_order_relaxed)) {
@@ -326,6 +332,7 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
                 g.results = results.data();
                 sh->offered.push_back(std::move(pool[g.pool_slot]));
                 ++sh->handed;
+                sh->wake.notify_one();
                 groups.erase(groups.begin() + static_cast<std::ptrdiff_t>(give));
             }
         }
@@ -422,6 +429,7 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
             }
             groups.erase(groups.begin() + static_cast<std::ptrdiff_t>(src));
         }
+        if (groups.size() < 2) running.end();
         k0 = k1;
     }
     running.end();
@@ -444,9 +452,15 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
             continue;
         }
         if (sh->running == 0) break;
-        lock.unlock();
-        std::this_thread::yield();
-        lock.lock();
+        // A short spin (a group handed over soon starts at once), then sleep: on a loaded
+        // machine a spinning thread would take the core from the shard it waits for.
+        const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(20);
+        while (sh->offered.empty() && sh->running > 0 && std::chrono::steady_clock::now() < until) {
+            lock.unlock();
+            std::this_thread::yield();
+            lock.lock();
+        }
+        sh->wake.wait(lock, [&] { return !sh->offered.empty() || sh->running == 0; });
     }
     sh->waiting_hint.store(--sh->waiting, std::memory_order_relaxed);
     return true;

@@ -68,8 +68,8 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
 // MergeShare for all) hand work to a shard that has run out of its own: while one waits, a shard
 // with two groups or more gives it the group with the most running lanes, which it runs on its
 // own to the end (no result depends on where a group runs). A shard with no work left waits,
-// yielding, until no shard runs its own groups; one that has not started yet when the others end
-// runs alone.
+// yielding, while some shard still has two groups or more; one that has not started yet when the
+// others end runs alone.
 class MergeShare {
   public:
     MergeShare();

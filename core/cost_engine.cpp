@@ -201,7 +201,11 @@ std::vector<std::optional<double>> CostEngine::plant_jobs(std::span<const double
     // thread, each to the shard with the least work expected from the previous batch's ends
     // (lanes × samples); a shard runs its lanes in groups that merge as lanes finish
     // (rollout_batch_merged). Only the order of the work depends on the split.
+    // Only where a shard gets two groups or more: with one group per thread (a 30-particle swarm
+    // on one plant, 2 threads) there is nothing to merge, and chunking cost paper-nominal/stsmc
+    // 4 % on a loaded machine.
     const bool merge = regroup && merge_ && scenario_.mode == SimulationMode::zoh &&
+                       (jobs.size() + width - 1) / width > static_cast<std::size_t>(threads_) &&
                        std::any_of(job_threshold.begin(), job_threshold.end(),
                                    [](double t) { return t < kAbandoned; });
     if (merge) {
