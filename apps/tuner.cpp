@@ -121,14 +121,17 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
             *out.best.cost);
     else
         s += fmt::format("best cost   {:.10g}\n", *out.best.cost);
-    // Early stop (docs/optimisation.md §9): how many evaluations ended before their last sample
-    // because they could no longer beat their threshold (they still count as evaluations).
-    const std::string abandoned =
-        r.abandoned > 0
-            ? fmt::format(" ({} stopped early, unable to beat their threshold)", r.abandoned)
-            : "";
+    // Work saved, both still counted as evaluations: repeated points answered from their first
+    // evaluation (docs/optimisation.md §9a), and early stop (§9): evaluations that ended before
+    // their last sample because they could no longer beat their threshold.
+    std::string saved;
+    if (r.reused > 0) saved = fmt::format("{} repeated points reused", r.reused);
+    if (r.abandoned > 0)
+        saved += fmt::format("{}{} stopped early, unable to beat their threshold",
+                             saved.empty() ? "" : "; ", r.abandoned);
     s += fmt::format("evaluations {}{}, wall time {:.3f} s, stopped: {}\n", r.evaluations,
-                     abandoned, r.wall_time_s, opt::stop_reason_name(r.stop_reason));
+                     saved.empty() ? "" : " (" + saved + ")", r.wall_time_s,
+                     opt::stop_reason_name(r.stop_reason));
     s += limits_text(out.limits, req.scenario);
     if (out.sensitivity) s += sensitivity_text(*out.sensitivity);
     if (history) s += fmt::format("history     {}\n", *history);

@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
 
 namespace opt {
 
@@ -111,7 +113,10 @@ std::size_t Session::evaluate(std::span<const double> x, std::span<double> f,
     x = std::span<const double>(clamped_);
     const bool bounded = !thresholds.empty() && options_.early_stop && problem_.bounded_objective;
     try {
-        if (bounded)
+        if (problem_.memoize)
+            evaluate_memoized(x, bounded ? thresholds.first(n) : std::span<const double>(),
+                              f.first(n), bounded);
+        else if (bounded)
             problem_.bounded_objective(x, thresholds.first(n), f.first(n));
         else
             problem_.objective(x, f.first(n));
@@ -142,6 +147,64 @@ std::size_t Session::evaluate(std::span<const double> x, std::span<double> f,
     return n;
 }
 
+std::size_t Session::BitsHash::operator()(const std::vector<std::uint64_t>& v) const noexcept {
+    std::uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (std::uint64_t w : v) {
+        h ^= w + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+        h *= 0xff51afd7ed558ccdULL;
+    }
+    return static_cast<std::size_t>(h ^ (h >> 33));
+}
+
+// Problem::memoize: the distinct points of the batch not met before go to the objective once
+// each, in their order of first appearance; every other row takes its point's value. A point
+// asked for twice in one batch with thresholds is asked with the larger one: if that abandons
+// it, its value is ≥ both. Only exact values are kept (an abandoned one proves only a bound).
+void Session::evaluate_memoized(std::span<const double> x, std::span<const double> thresholds,
+                                std::span<double> f, bool bounded) {
+    const std::size_t dim = dimension(), n = f.size();
+    std::vector<std::vector<std::uint64_t>> keys(n, std::vector<std::uint64_t>(dim));
+    for (std::size_t i = 0; i < n; ++i)
+        std::memcpy(keys[i].data(), x.data() + i * dim, dim * sizeof(double));
+    std::vector<std::size_t> source(n);  // the row whose evaluation answers row i
+    std::vector<std::size_t> fresh;      // rows to evaluate
+    std::unordered_map<std::vector<std::uint64_t>, std::size_t, BitsHash> in_batch;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (const auto m = memo_.find(keys[i]); m != memo_.end()) {
+            f[i] = m->second;
+            source[i] = n;  // answered by the memo
+            continue;
+        }
+        const auto [it, first] = in_batch.emplace(keys[i], i);
+        source[i] = it->second;
+        if (first) fresh.push_back(i);
+    }
+    if (!fresh.empty()) {
+        std::vector<double> xs, ts, fs(fresh.size());
+        xs.reserve(fresh.size() * dim);
+        for (std::size_t i : fresh)
+            xs.insert(xs.end(), x.begin() + static_cast<std::ptrdiff_t>(i * dim),
+                      x.begin() + static_cast<std::ptrdiff_t>((i + 1) * dim));
+        if (bounded) {
+            std::vector<double> largest(n, -std::numeric_limits<double>::infinity());
+            for (std::size_t i = 0; i < n; ++i)
+                if (source[i] < n) largest[source[i]] = std::max(largest[source[i]], thresholds[i]);
+            for (std::size_t i : fresh) ts.push_back(largest[i]);
+            problem_.bounded_objective(xs, ts, fs);
+        } else {
+            problem_.objective(xs, fs);
+        }
+        for (std::size_t k = 0; k < fresh.size(); ++k) {
+            f[fresh[k]] = fs[k];
+            if (!(bounded && fs[k] == kAbandoned) && memo_.size() < kMemoLimit)
+                memo_.emplace(keys[fresh[k]], fs[k]);
+        }
+        for (std::size_t i = 0; i < n; ++i)
+            if (source[i] < n && source[i] != i) f[i] = f[source[i]];
+    }
+    reused_ += n - fresh.size();
+}
+
 double Session::evaluate_one(std::span<const double> x) {
     double f = std::nan("");
     return evaluate(x, std::span(&f, 1)) == 1 ? f : std::nan("");
@@ -154,6 +217,7 @@ Result Session::finish(std::string algorithm) {
     r.best_cost = best_cost_;
     r.evaluations = evaluations_;
     r.abandoned = abandoned_;
+    r.reused = reused_;
     r.wall_time_s = elapsed_s();
     should_stop();  // settle a rule that fired on the last evaluation (target, max_evals)
     r.stop_reason = stop_.value_or(StopReason::converged);

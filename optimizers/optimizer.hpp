@@ -11,6 +11,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace opt {
@@ -45,6 +46,13 @@ struct Problem {
     // Any non-finite objective value is replaced by this before an algorithm sees it, so NaN
     // never reaches NLopt and never becomes a best point.
     double non_finite_value = 1e30;
+    // The objective's value is a function of the point's bits alone (a simulation: no noise, no
+    // state). A session then evaluates each distinct point once and reuses its exact value when
+    // the point comes again, in the same batch or a later one (docs/optimisation.md §9a): a PSO
+    // swarm clamped onto a corner of the box asks for that one point thousands of times. Every
+    // request still counts as an evaluation; values, best point and history are those of
+    // evaluating every point.
+    bool memoize = false;
 
     std::size_t dimension() const { return lower.size(); }
     // Throws std::invalid_argument describing the first inconsistency.
@@ -109,6 +117,7 @@ struct Result {
     double best_cost = 0;
     std::uint64_t evaluations = 0;
     std::uint64_t abandoned = 0;  // of the evaluations, those early stop abandoned
+    std::uint64_t reused = 0;     // of the evaluations, those answered by an earlier one
     double wall_time_s = 0;
     StopReason stop_reason = StopReason::converged;
     std::vector<HistoryRow> history;
@@ -204,6 +213,20 @@ class Session {
     double last_cost_ = 0;
     std::vector<double> evaluation_costs_;
     std::vector<double> clamped_;  // the batch being evaluated, clamped onto the box
+    // Problem::memoize: every exact value met so far, by the point's bits (at most kMemoLimit
+    // points; later ones are evaluated every time), and the number of requests it answered.
+    struct BitsHash {
+        std::size_t operator()(const std::vector<std::uint64_t>& v) const noexcept;
+    };
+    static constexpr std::size_t kMemoLimit = 1 << 16;
+    std::unordered_map<std::vector<std::uint64_t>, double, BitsHash> memo_;
+    std::uint64_t reused_ = 0;
+    void evaluate_memoized(std::span<const double> x, std::span<const double> thresholds,
+                           std::span<double> f, bool bounded);
+
+  public:
+    // Evaluations answered from earlier ones (Problem::memoize), counted in evaluations() too.
+    std::uint64_t reused() const { return reused_; }
 };
 
 // Thrown for an unknown algorithm name or a bad setting; apps map it to exit code 2.

@@ -763,7 +763,8 @@ TEST(CliTuner, NoEarlyStopDoesNotChangeTheResult) {
         "tuner", std::vector<std::string>{"--algo", "pso", "--controller", "astsmc", "--scenario",
                                           "paper-load", "--max-evals", "300"});
     ASSERT_EQ(text.exit_code, 0) << describe(text);
-    EXPECT_NE(text.out.find(fmt::format("evaluations 300 ({} stopped early", abandoned)),
+    const auto line = text.out.substr(text.out.find("evaluations 300 ("));
+    EXPECT_NE(line.substr(0, line.find('\n')).find(fmt::format(" {} stopped early", abandoned)),
               std::string::npos)
         << text.out;
     const Csv c1 = read_csv(e2e::read_file(t.path("h1.csv"))),
@@ -774,6 +775,29 @@ TEST(CliTuner, NoEarlyStopDoesNotChangeTheResult) {
         a[2] = b[2] = "";
         EXPECT_EQ(a, b) << "row " << i;
     }
+}
+
+// The paper job's swarm piles onto the box's corner: most of its 3000 evaluations ask for a point
+// asked before (docs/optimisation.md §9a). Reusing them changes nothing but the work: the same
+// JSON (but the wall time and the counts of work saved) and the same history as --no-reuse.
+TEST(CliTuner, NoReuseDoesNotChangeTheResult) {
+    const Tmp t;
+    const auto args = [&](const std::string& history) {
+        return std::vector<std::string>{"--algo", "pso",       "--controller", "stsmc",
+                                        "--json", "--history", history};
+    };
+    const auto r1 = e2e::run("tuner", args(t.path("h1.csv")));
+    const auto r2 = e2e::run("tuner", cat(args(t.path("h2.csv")), {"--no-reuse"}));
+    ASSERT_EQ(r1.exit_code, 0) << describe(r1);
+    ASSERT_EQ(r2.exit_code, 0) << describe(r2);
+    Json j1 = parse_json(r1.out), j2 = parse_json(r2.out);
+    EXPECT_GT(j1["reused"].get<int>(), 1500) << r1.out;  // the corner, again and again
+    EXPECT_EQ(j2["reused"], 0);
+    for (Json* j : {&j1, &j2})
+        for (const char* k : {"wall_time_s", "history", "reused", "abandoned"}) j->erase(k);
+    EXPECT_EQ(j1, j2);
+    EXPECT_EQ(e2e::csv_without_columns(e2e::read_file(t.path("h1.csv")), {"wall_time_s"}),
+              e2e::csv_without_columns(e2e::read_file(t.path("h2.csv")), {"wall_time_s"}));
 }
 
 TEST(CliTuner, SameSeedSameResultDifferentSeedDifferentStart) {

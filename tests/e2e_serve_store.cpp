@@ -58,7 +58,12 @@ void wait_status(Client& c, std::int64_t id, const std::string& status) {
 // Minutes of work (under the default --max-job-work), cancelled by each test. The time limit is
 // only a backstop, an hour: at 60 s it ran out under TSan on a loaded machine while the first
 // test was still submitting, and a queued job took the worker.
-const Json kLongJob = {{"controller", "stsmc"}, {"max_evals", 1000000}, {"time_limit", 3600}};
+// hardware-robust: no optimum on a corner of the box, so no run of repeated points that the
+// session answers without simulating (docs/optimisation.md §9a); the job stays long.
+const Json kLongJob = {{"controller", "stsmc"},
+                       {"scenario", "hardware-robust"},
+                       {"max_evals", 1000000},
+                       {"time_limit", 3600}};
 
 }  // namespace
 

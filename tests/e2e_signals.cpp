@@ -139,11 +139,14 @@ void check_history(const std::string& path, const Json& result) {
 void tuner_case(int signal, int expected_exit) {
     const Tmp t;
     const std::string history = t.path("H.csv");
-    // 300 000 evaluations: minutes of work, so the signal, not the budget, ends the run.
-    const auto r = interrupt("tuner",
-                             {"--algo", "pso", "--controller", "stsmc", "--max-evals", "300000",
-                              "--history", history, "--json"},
-                             signal);
+    // 300 000 evaluations on hardware-robust (eight plants, no optimum on a corner of the box,
+    // so no repeated points answered without simulating): minutes of work, so the signal, not
+    // the budget, ends the run.
+    const auto r = interrupt(
+        "tuner",
+        {"--algo", "pso", "--controller", "stsmc", "--max-evals", "300000", "--scenario",
+         e2e::source_path("data/scenarios/hardware-robust.json"), "--history", history, "--json"},
+        signal);
     ASSERT_TRUE(r.exited) << describe(r);
     EXPECT_EQ(r.exit_code, expected_exit) << describe(r);
     Json j;
@@ -169,7 +172,7 @@ std::string long_suite(const std::string& dir) {
     e2e::write_file(
         path,
         R"({"name": "long", "problems": [{"controller": "stsmc", "scenario": ")" +
-            e2e::source_path("data/scenarios/paper-nominal.json") +
+            e2e::source_path("data/scenarios/hardware-robust.json") +
             R"("}], "algorithms": ["pso:paper", "nlopt:LN_BOBYQA"], "seeds": 3, "max_evals": 200000})");
     return path;
 }
@@ -238,10 +241,10 @@ TEST(CliSignals, CompareSigtermWritesReportAndExits143) { compare_case(SIGTERM, 
 TEST(CliSignals, ASecondSignalEndsTunerAtOnce) {
     Tmp t;
     const std::string hist = t.path("h.csv");
-    e2e::Process p =
-        e2e::start("tuner", {"--algo", "pso", "--controller", "stsmc", "--max-evals", "100000000",
-                             "--time-limit", "60", "--threads", "1", "--json", "--history", hist,
-                             "--scenario", e2e::source_path("data/scenarios/paper-nominal.json")});
+    e2e::Process p = e2e::start(
+        "tuner", {"--algo", "pso", "--controller", "stsmc", "--max-evals", "100000000",
+                  "--time-limit", "60", "--threads", "1", "--json", "--history", hist, "--scenario",
+                  e2e::source_path("data/scenarios/hardware-robust.json")});
     ASSERT_TRUE(e2e::wait_until_catching(p, SIGTERM, kStartTimeout));
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     e2e::send_signal(p, SIGSTOP);

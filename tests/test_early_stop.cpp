@@ -193,7 +193,10 @@ void expect_same_run(const Scenario& s, const char* controller, const std::strin
     for (int on = 0; on < 2; ++on) {
         CostEngine engine(s, kind, threads);
         engine.set_early_stop(on == 1);
-        const opt::Problem problem = app::make_problem(engine, info.lower, info.upper);
+        opt::Problem problem = app::make_problem(engine, info.lower, info.upper);
+        // Early stop alone: with repeated points reused (docs/optimisation.md §9a) a repeat of
+        // an abandoned point is abandoned without reaching the engine (tests/test_session_memo).
+        problem.memoize = false;
         opt::RunOptions o;
         o.seed = seed;
         o.budget.max_evals = max_evals;

@@ -40,6 +40,10 @@ void add_tuner_options(CLI::App& app, TunerOptions& o) {
     app.add_flag_callback(
         "--no-early-stop", [&t] { t.early_stop = false; },
         "run every evaluation to its end (same result; docs/optimisation.md section 9)");
+    app.add_flag_callback(
+        "--no-reuse", [&t] { t.reuse = false; },
+        "evaluate repeated points again instead of reusing their first evaluation (same "
+        "result; docs/optimisation.md section 9a)");
     app.add_option(job_flag("bounds"), o.bounds_text,
                    "override the tuning box, e.g. c=1:10,k1=0.1:20");
     app.add_option("--history", o.history_path,

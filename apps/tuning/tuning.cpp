@@ -158,6 +158,7 @@ TuneRequest build_tune_request(const TuneFields& f) {
     req.seed = static_cast<std::uint64_t>(f.seed);
     req.threads = f.threads;
     req.early_stop = f.early_stop;
+    req.reuse = f.reuse;
     if (f.time_limit && !(std::isfinite(*f.time_limit) && *f.time_limit > 0))
         throw FieldError("time_limit", "must be a finite number > 0");
     if (f.target && !std::isfinite(*f.target)) throw FieldError("target", "must be finite");
@@ -198,6 +199,7 @@ opt::Problem make_problem(CostEngine& engine, const std::vector<double>& lower,
         }
     };
     p.non_finite_value = CostEngine::kDivergencePenalty;
+    p.memoize = true;  // a rollout's cost is a function of the gains' bits (docs/model.md §9)
     return p;
 }
 
@@ -426,6 +428,7 @@ TuneOutcome run_tuning(const TuneRequest& request, const opt::Observer& observer
         problem.objective = hooks.objective(engine);
         problem.bounded_objective = nullptr;
     }
+    problem.memoize = request.reuse;
     opt::RunOptions options;
     options.seed = request.seed;
     options.budget = request.budget;
@@ -520,6 +523,7 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
                          : nlohmann::ordered_json(r.best_cost);
     j["evaluations"] = r.evaluations;
     j["abandoned"] = r.abandoned;
+    j["reused"] = r.reused;
     j["wall_time_s"] = r.wall_time_s;
     j["stop_reason"] = std::string(opt::stop_reason_name(r.stop_reason));
     j["history"] =

@@ -27,6 +27,8 @@ struct TuneRequest {
     std::vector<double> lower, upper;  // empty: the controller's default box
     // Early stop (docs/optimisation.md §9): same result, history and stop reason either way.
     bool early_stop = true;
+    // Repeated points answered from their first evaluation (§9a): the same result either way.
+    bool reuse = true;
     // Keep every evaluation's exact cost in the result (tuner --ioh-all; opt::RunOptions).
     bool record_evaluations = false;
 };
@@ -88,6 +90,7 @@ struct TuneFields {
     std::optional<std::int64_t> max_evals, swarm, iterations;
     std::optional<double> time_limit, target;
     bool early_stop = true;  // tuner --no-early-stop: false
+    bool reuse = true;       // tuner --no-reuse: false
 };
 
 // Validates the fields in the tuner's order and builds the request. Throws FieldError naming the

@@ -140,8 +140,9 @@ async function main() {
   await page.click("#f-submit");
   await page.waitForFunction(() => /job \d+ queued/.test(document.querySelector("#submit-message").textContent));
   const first = Number((await page.textContent("#submit-message")).match(/job (\d+)/)[1]);
-  // 2. And a long one, to cancel.
-  await page.selectOption("#f-scenario", "paper-nominal");
+  // 2. And a long one, to cancel (hardware-robust: no optimum on a corner of the box, so no run
+  // of repeated points answered without simulating, docs/optimisation.md §9a).
+  await page.selectOption("#f-scenario", "hardware-robust");
   await page.fill("#f-max-evals", "90000");
   await page.click("#f-submit");
   await page.waitForFunction((n) => new RegExp(`job ${n + 1} queued`).test(document.querySelector("#submit-message").textContent), first);
@@ -276,7 +277,7 @@ async function main() {
   for (let i = 0; i < 10; i++) {
     const r = await fetch(`${base}/v1/jobs`, {
       method: "POST", headers: { "Content-Type": "application/json" },
-      body: JSON.stringify({ controller: "stsmc", scenario: "paper-nominal", algo: "pso", seed: 100 + i, max_evals: 300000, time_limit: 90 }),
+      body: JSON.stringify({ controller: "stsmc", scenario: "hardware-robust", algo: "pso", seed: 100 + i, max_evals: 300000, time_limit: 90 }),
     });
     if (r.status !== 201) throw new Error(`submitting live job ${i}: HTTP ${r.status} ${await r.text()}`);
     ids.push((await r.json()).id);
