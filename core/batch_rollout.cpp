@@ -78,6 +78,34 @@ SimdTarget default_simd_target() {
 
 int batch_width(SimdTarget target) { return kernel_for(target).width; }
 
+namespace {
+
+// A group's early-stop checks (kernel_types.hpp's EarlyStop): lane i holds job job_of(i) (< 0:
+// padding or idle, never checked), a vector's jobs in neighbouring lanes; each lane gets its
+// vector's threshold and the lane where its vector starts. False when no lane has a finite
+// threshold (the group is then never checked).
+template <class JobOf>
+bool group_checks(const BatchEarlyStop& early, int width, JobOf job_of, EarlyStop& into) {
+    bool any = false;
+    for (int i = 0; i < width; ++i) {
+        into.first[i] = -1;
+        into.threshold[i] = __builtin_inf();
+        const std::ptrdiff_t j = job_of(i);
+        if (j < 0) continue;
+        const std::size_t u = static_cast<std::size_t>(j);
+        const std::ptrdiff_t before = i > 0 ? job_of(i - 1) : -1;
+        into.first[i] =
+            before >= 0 && early.vector[static_cast<std::size_t>(before)] == early.vector[u]
+                ? into.first[i - 1]
+                : i;
+        into.threshold[i] = early.threshold[u];
+        any = any || early.threshold[u] < __builtin_inf();
+    }
+    return any;
+}
+
+}  // namespace
+
 void rollout_batch(const Scenario& scenario, ControllerKind controller,
                    std::span<const RolloutJob> jobs, std::span<RolloutResult> results,
                    SimdTarget target, MetricMask wanted, const BatchEarlyStop* early) {
@@ -106,19 +134,11 @@ void rollout_batch(const Scenario& scenario, ControllerKind controller,
         EarlyStop es{};
         if (early) {
             es = early->cost;
-            bool any = false;
-            for (std::size_t i = 0; i < width; ++i) {
-                es.first[i] = -1;
-                es.threshold[i] = __builtin_inf();
-                if (i >= count) continue;  // padding
-                const std::size_t j = first + i;
-                es.first[i] = i > 0 && early->vector[j] == early->vector[j - 1]
-                                  ? es.first[i - 1]
-                                  : static_cast<int>(i);
-                es.threshold[i] = early->threshold[j];
-                any = any || early->threshold[j] < __builtin_inf();
-            }
-            if (any) group_early = &es;
+            const auto job_of = [&](int i) {  // padding lanes are never checked
+                const auto u = static_cast<std::size_t>(i);
+                return u < count ? static_cast<std::ptrdiff_t>(first + u) : std::ptrdiff_t{-1};
+            };
+            if (group_checks(*early, static_cast<int>(width), job_of, es)) group_early = &es;
         }
         kernel.rollout(controller, setup, lanes, outcomes, ring.data(), group_early);
         for (std::size_t i = 0; i < count; ++i)
@@ -270,22 +290,8 @@ bool rollout_batch_merged(const Scenario& scenario, ControllerKind controller,
     EarlyStop chunk_es = early.cost;
     // A group's checks: its vectors' thresholds, lanes of one vector side by side. False: none.
     const auto checks_of = [&](const MergeGroup& g, EarlyStop& into) {
-        bool any = false;
-        for (int i = 0; i < width; ++i) {
-            into.first[i] = -1;
-            into.threshold[i] = __builtin_inf();
-            const int j = g.job[i];
-            if (j < 0) continue;
-            const std::size_t u = static_cast<std::size_t>(j);
-            into.first[i] =
-                i > 0 && g.job[i - 1] >= 0 &&
-                        early.vector[static_cast<std::size_t>(g.job[i - 1])] == early.vector[u]
-                    ? into.first[i - 1]
-                    : i;
-            into.threshold[i] = early.threshold[u];
-            any = any || early.threshold[u] < __builtin_inf();
-        }
-        return any;
+        return group_checks(
+            early, width, [&g](int i) { return static_cast<std::ptrdiff_t>(g.job[i]); }, into);
     };
     MergeShare::Impl* const sh = share ? &share->impl() : nullptr;
     // Counted while it may hand a group over: from the start if it has two or more, until it has

@@ -19,25 +19,14 @@
 #include "core/cost_engine.hpp"
 #include "core/simulator.hpp"
 #include "optimizers/optimizer.hpp"
+#include "unit_fixtures.hpp"
 
 using namespace pendulum;
 
 namespace {
 
-Scenario load(const std::string& name) {
-    return load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/" + name + ".json");
-}
-
-std::vector<double> random_gains(ControllerKind kind, std::size_t count, unsigned seed) {
-    const auto& info = controller_info(kind);
-    std::mt19937_64 rng(seed);
-    std::vector<double> g;
-    for (std::size_t i = 0; i < count; ++i)
-        for (std::size_t j = 0; j < info.dimension(); ++j)
-            g.push_back(info.lower[j] +
-                        (info.upper[j] - info.lower[j]) * std::generate_canonical<double, 53>(rng));
-    return g;
-}
+using unit::load;
+using unit::random_gains;
 
 bool same_bits(double a, double b) {
     return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
