@@ -2,7 +2,8 @@
 // is abandoned. Checked here: an abandoned value is only ever reported for a cost that is at or
 // above its threshold (against the exact costs of the same engine with early stop off, and of the
 // scalar rollout), never for one below it; non-monotone costs are never abandoned; the session
-// never takes an abandoned value as a cost; and a PSO run gives the same best gains, best cost,
+// never takes an abandoned value as a cost; a vector is abandoned at the first check where the
+// cost of its rollouts cut at that sample reaches its threshold; and a PSO run gives the same best gains, best cost,
 // history and stop reason bits with and without it, for every preset, several seeds, 1 and 2
 // threads, three laws and the three shipped scenarios of the paper and the rig.
 #include <gtest/gtest.h>
@@ -308,6 +309,21 @@ std::string merged_difference(const RolloutResult& a, const RolloutResult& b) {
     return "";
 }
 
+// rollout_batch's early stop for scenario `s`'s cost, checked every `every` samples (the vectors
+// and thresholds left for the caller).
+BatchEarlyStop batch_early_stop(const Scenario& s, std::int64_t every) {
+    BatchEarlyStop early{};
+    early.cost.every = every;
+    early.cost.terms = static_cast<int>(s.cost.size());
+    for (int t = 0; t < early.cost.terms; ++t) {
+        early.cost.metric[t] = s.cost[static_cast<std::size_t>(t)].metric;
+        early.cost.weight[t] = s.cost[static_cast<std::size_t>(t)].weight;
+    }
+    early.cost.mean = s.aggregate == Aggregate::mean;
+    early.cost.plants = static_cast<double>(simulated_plants(s).size());
+    return early;
+}
+
 struct MergeCount {
     std::size_t exact = 0, abandoned = 0, diverged = 0, late = 0;
 };
@@ -346,15 +362,7 @@ void expect_merged_matches_scalar(const Scenario& s, ControllerKind kind, std::i
             threshold.push_back(t);
         }
     }
-    BatchEarlyStop early{};
-    early.cost.every = every;
-    early.cost.terms = static_cast<int>(s.cost.size());
-    for (int t = 0; t < early.cost.terms; ++t) {
-        early.cost.metric[t] = s.cost[static_cast<std::size_t>(t)].metric;
-        early.cost.weight[t] = s.cost[static_cast<std::size_t>(t)].weight;
-    }
-    early.cost.mean = s.aggregate == Aggregate::mean;
-    early.cost.plants = static_cast<double>(plants.size());
+    BatchEarlyStop early = batch_early_stop(s, every);
     early.vector = vector;
     early.threshold = threshold;
     std::vector<RolloutResult> scalar;
@@ -413,6 +421,98 @@ TEST(EarlyStopMerging, EveryJobHasTheScalarBitsWhereverItsLaneGoes) {
     EXPECT_GT(count.late, 10u);
     EXPECT_GT(count.exact, 100u);
     EXPECT_GT(count.diverged, 10u);
+}
+
+// When a vector is abandoned, against an oracle that knows nothing of early stop: the vector's
+// cost so far after sample k is the scenario's cost of the same rollouts cut at k (steps = k:
+// every metric early stop reads is a running sum or maximum), aggregated over its plants. Early
+// stop must abandon the vector at the first check (k = every, 2·every, ...) where that is at or
+// above its threshold, and not before. A weaker bound than the vector's (each plant on its own,
+// say) abandons later; a check schedule off by one, earlier or later.
+std::int64_t first_check_reaching(const Scenario& s, ControllerKind kind,
+                                  std::span<const double> gains, double threshold,
+                                  std::int64_t every) {
+    const auto plants = simulated_plants(s);
+    const auto cost_at = [&](std::int64_t k) {
+        Scenario cut = s;
+        cut.steps = k;
+        std::vector<std::optional<double>> per_plant;
+        for (const auto& p : plants) {
+            const RolloutResult r = rollout(cut, kind, gains, p);
+            per_plant.push_back(r.diverged ? std::nullopt
+                                           : std::optional(weighted_cost(cut, r.metrics)));
+        }
+        return aggregate_costs(cut, per_plant).value();
+    };
+    // the cost so far never decreases with k: bisect over the checks
+    std::int64_t lo = 1, hi = s.steps / every;
+    if (cost_at(hi * every) < threshold) return -1;
+    while (lo < hi) {
+        const std::int64_t mid = (lo + hi) / 2;
+        if (cost_at(mid * every) >= threshold)
+            hi = mid;
+        else
+            lo = mid + 1;
+    }
+    return lo * every;
+}
+
+TEST(EarlyStop, AVectorIsAbandonedAtTheFirstCheckItsCostSoFarReachesItsThreshold) {
+    Scenario worst = load("hardware-robust");
+    worst.aggregate = Aggregate::max;
+    const Scenario scenarios[] = {load("hardware-robust"), worst, load("paper-load")};
+    std::size_t abandoned = 0, kept = 0;
+    for (const Scenario& s : scenarios)
+        for (const char* law : {"stsmc", "astsmc"}) {
+            const ControllerKind kind = controller_kind(law);
+            const auto plants = simulated_plants(s);
+            const std::int64_t every = plants.size() == 1 ? 32 : 7;
+            SCOPED_TRACE(s.name + "/" + law + (s.aggregate == Aggregate::max ? " (max)" : ""));
+            const std::size_t n = 12, dim = controller_info(kind).dimension();
+            const auto gains = random_gains(kind, n, 31);
+            CostEngine exact(s, kind, 1);
+            exact.set_early_stop(false);
+            std::vector<double> c(n);
+            exact.evaluate(gains, c);
+            std::vector<RolloutJob> jobs;
+            std::vector<std::size_t> vector;
+            std::vector<double> threshold;
+            for (std::size_t i = 0; i < n; ++i)
+                for (const auto& p : plants) {
+                    jobs.push_back({std::span(gains).subspan(i * dim, dim), &p});
+                    vector.push_back(i);
+                    // from 3 % to 140 % of the exact cost: abandoned early, late and never
+                    threshold.push_back(c[i] * (0.03 + 1.37 * static_cast<double>(i) / n));
+                }
+            BatchEarlyStop early = batch_early_stop(s, every);
+            early.vector = vector;
+            early.threshold = threshold;
+            std::vector<std::int64_t> expected(n, -1);
+            for (std::size_t i = 0; i < n; ++i)
+                if (c[i] < CostEngine::kDivergencePenalty)  // a diverging vector: not asked here
+                    expected[i] =
+                        first_check_reaching(s, kind, std::span(gains).subspan(i * dim, dim),
+                                             threshold[i * plants.size()], every);
+            int targets = 0;
+            for (SimdTarget target : available_simd_targets()) {
+                // a vector split over two groups gets a weaker bound in each (allowed)
+                if (batch_width(target) % static_cast<int>(plants.size()) != 0) continue;
+                ++targets;
+                SCOPED_TRACE(std::string(simd_target_name(target)));
+                std::vector<RolloutResult> results(jobs.size());
+                rollout_batch(s, kind, jobs, results, target, kEveryMetric, &early);
+                for (std::size_t i = 0; i < n; ++i) {
+                    if (!(c[i] < CostEngine::kDivergencePenalty)) continue;
+                    for (std::size_t p = 0; p < plants.size(); ++p)
+                        EXPECT_EQ(results[i * plants.size() + p].abandoned_at, expected[i])
+                            << "vector " << i << " plant " << p;
+                    ++(expected[i] >= 0 ? abandoned : kept);
+                }
+            }
+            EXPECT_GT(targets, 0);
+        }
+    EXPECT_GT(abandoned, 20u);  // not vacuous: both outcomes occur
+    EXPECT_GT(kept, 10u);
 }
 
 // The engine with and without merging: the same costs, abandonments and particle-steps, on 1
