@@ -3,9 +3,10 @@
 // above its threshold (against the exact costs of the same engine with early stop off, and of the
 // scalar rollout), never for one below it; non-monotone costs are never abandoned; the session
 // never takes an abandoned value as a cost; a vector is abandoned at the first check where the
-// cost of its rollouts cut at that sample reaches its threshold; and a PSO run gives the same best gains, best cost,
-// history and stop reason bits with and without it, for every preset, several seeds, 1 and 2
-// threads, three laws and the three shipped scenarios of the paper and the rig.
+// cost of its rollouts cut at that sample reaches its threshold; and a PSO run gives the same
+// best gains, best cost, history and stop reason bits with and without it, for every preset,
+// several seeds, 1 and 2 threads, three laws and the three shipped scenarios of the paper and the
+// rig.
 #include <gtest/gtest.h>
 
 #include <bit>
