@@ -163,6 +163,9 @@ async function main() {
   check(api.status === "done" && api.result.evaluations === 6000, "the API agrees: done, 6000 evaluations");
   const xmax = await page.evaluate((sel) => document.querySelector(sel).dataset.xmax, card(first));
   check(Number(xmax) === 6000, `job ${first}'s x axis ends at its budget of 6000 evaluations (${xmax})`);
+  const xticks = (await page.evaluate((sel) => document.querySelector(sel).dataset.xticks, card(first))).split(",").map(Number);
+  check(xticks.at(-1) === 6000 && xticks.includes(1000) && xticks.every((v, i) => i === 0 || v > xticks[i - 1]),
+        `job ${first}'s x axis labels its budget, 6000, at its end, after 1000 (ticks ${xticks.join(", ")})`);
 
   // 3. Cancel the other with its button once its curve has points.
   await page.waitForFunction((sel) => {
@@ -177,6 +180,22 @@ async function main() {
   check(await page.isHidden(`${card(second)} .cancel-btn`), "its cancel button is gone");
   const cancelledXmax = await page.evaluate((sel) => document.querySelector(sel).dataset.xmax, card(second));
   check(Number(cancelledXmax) === 90000, `the cancelled job's x axis still ends at its budget, 90000 (${cancelledXmax}): its curve stops short`);
+  const cancelledTicks = (await page.evaluate((sel) => document.querySelector(sel).dataset.xticks, card(second))).split(",").map(Number);
+  check(cancelledTicks.at(-1) === 90000 && !cancelledTicks.includes(100000),
+        `the cancelled job's last x tick is its budget, 90000, not the decade past it (ticks ${cancelledTicks.join(", ")})`);
+
+  // A cost too long for the y axis (hardware-robust's mean over eight plants) is not drawn cut at
+  // both ends: the axis says "best cost", the card's tooltip the whole cost.
+  const axis = await page.evaluate((sel) => {
+    const chart = document.querySelector(`${sel} .chart`);
+    const ctx = document.createElement("canvas").getContext("2d");
+    ctx.font = "bold 12px system-ui, -apple-system, sans-serif";
+    return { full: chart.dataset.ylabel, drawn: chart.dataset.yaxis, title: chart.title,
+             width: ctx.measureText(chart.dataset.yaxis).width,
+             plot: chart.querySelector(".u-over").getBoundingClientRect().height };
+  }, card(second));
+  check(/plant variants/.test(axis.full) && axis.drawn === "best cost" && axis.title === axis.full && axis.width <= axis.plot,
+        `a long cost's y axis label fits its plot (${axis.width.toFixed(0)} of ${axis.plot.toFixed(0)} px: "${axis.drawn}"; tooltip "${axis.title}")`);
 
   // 4. A bad submission shows the server's message, naming the field.
   await page.fill("#f-max-evals", "300");
@@ -195,10 +214,10 @@ async function main() {
   check(trackingCost === "itae", `the catalogue names tracking's cost ("${trackingCost}")`);
   const geometry = await page.evaluate((sel) => {
     const el = document.querySelector(sel);
-    return { card: el.clientWidth, chart: el.querySelector(".chart .uplot").getBoundingClientRect().width, ylabel: el.querySelector(".chart").dataset.ylabel };
+    return { card: el.clientWidth, chart: el.querySelector(".chart .uplot").getBoundingClientRect().width, ylabel: el.querySelector(".chart").dataset.ylabel, yaxis: el.querySelector(".chart").dataset.yaxis };
   }, card(first));
   check(geometry.chart >= 0.9 * geometry.card, `the curve spans the card (${Math.round(geometry.chart)} of ${geometry.card} px)`);
-  check(geometry.ylabel === "best cost: itae", `the y axis names the cost ("${geometry.ylabel}")`);
+  check(geometry.ylabel === "best cost: itae" && geometry.yaxis === geometry.ylabel, `the y axis names the cost, drawn whole ("${geometry.yaxis}")`);
   await page.waitForFunction((sel) => Number(document.querySelector(sel).dataset.response || 0) > 0, card(first), { timeout: 30_000 });
   const response = await (await fetch(`${base}/v1/jobs/${first}/response`)).json();
   check(response.cost === api.result.best_cost && response.gains.every((g, i) => g === api.result.best_gains[i]),
@@ -255,6 +274,8 @@ async function main() {
         `the compare chart holds both jobs (${legend.join(" | ")})`);
   const compareXmax = await page.evaluate(() => document.querySelector("#compare-chart").dataset.xmax);
   check(Number(compareXmax) === 6000, `the compare chart's x axis ends at the larger budget, 6000 (${compareXmax})`);
+  const compareTicks = await page.evaluate(() => document.querySelector("#compare-chart").dataset.xticks);
+  check(compareTicks.split(",").map(Number).at(-1) === 6000, `the compare chart labels 6000 at its end (ticks ${compareTicks})`);
   const lastX = await page.evaluate(() => {
     const [xs, , third] = state.compareChart.data;
     return xs[third.findLastIndex((y) => y !== null)];

@@ -64,16 +64,66 @@ function budgetRange(budget) {
   };
 }
 
+// The x axis's ticks on its log scale: 1, 10, 100, ... (and 2 and 5 times those when a decade is
+// wide enough for them), then the axis's end, the job's budget, labelled too unless a tick is
+// already within 48 px of it (6000 is read at the right edge, not guessed between 1000 and
+// 10000). Written on `el` as data-xticks (the tests read it).
+function budgetSplits(el) {
+  return (u, axisIdx, min, max) => {
+    const decades = Math.log10(max) - Math.log10(min);
+    const plotWidth = Math.max(1, u.width - 80);  // less the y axis and its label
+    const perDecade = decades > 0 ? plotWidth / decades : plotWidth;
+    const mults = perDecade >= 240 ? [1, 2, 5] : perDecade >= 120 ? [1, 3] : [1];
+    const ticks = [];
+    for (let d = Math.floor(Math.log10(min)); d <= Math.ceil(Math.log10(max)); d++)
+      for (const m of mults) {
+        const v = m * 10 ** d;
+        if (v >= min * (1 - 1e-9) && v <= max * (1 + 1e-9)) ticks.push(v);
+      }
+    const px = (v) => (decades > 0 ? (Math.log10(v) - Math.log10(min)) / decades : 0) * plotWidth;
+    if (ticks.length && px(max) - px(ticks[ticks.length - 1]) < 48) ticks.pop();
+    ticks.push(max);
+    el.dataset.xticks = ticks.join(",");
+    return ticks;
+  };
+}
+
+// The x axis: evaluations on a log scale, labelled up to the budget at its end. Every tick draws
+// its grid line; the labels are the powers of ten and the end (uPlot's own log filter would drop
+// the end's label).
+function evaluationsAxis(el) {
+  const labelled = (v, i, all) => i === all.length - 1 || Math.abs(Math.log10(v) - Math.round(Math.log10(v))) < 1e-9;
+  return {
+    label: "evaluations", size: 40, splits: budgetSplits(el),
+    filter: (u, splits) => splits.map((v, i) => (labelled(v, i, splits) ? v : null)),
+  };
+}
+
 // uPlot hooks that write the x axis's end, as drawn, on `el` (data-xmax: the tests read it).
 function xmaxHook(el) {
   return { setScale: [(u, key) => { if (key === "x") el.dataset.xmax = String(u.scales.x.max); }] };
+}
+
+// The y axis's label as drawn: `text` when it fits along a plot `height` px tall (uPlot's label
+// font), else "best cost" (a long cost, "best cost: mean over 8 plant variants of (...)", would be
+// cut at both ends). `el` keeps the full text as data-ylabel (and as its tooltip), the drawn one
+// as data-yaxis.
+const AXIS_LABEL_FONT = "bold 12px system-ui, -apple-system, sans-serif";
+function fittedLabel(el, text, height) {
+  const ctx = document.createElement("canvas").getContext("2d");
+  ctx.font = AXIS_LABEL_FONT;
+  const drawn = ctx.measureText(text).width <= height - 90 ? text : "best cost";
+  el.dataset.ylabel = text;
+  el.dataset.yaxis = drawn;
+  el.title = drawn === text ? "" : text;
+  return drawn;
 }
 
 function makeChart(container, ylabel, budget, card) {
   const opts = {
     width: widthOf(container), height: 220,
     scales: { x: { time: false, distr: 3, range: budgetRange(budget) }, y: { distr: 3 } },
-    axes: [{ label: "evaluations", size: 40 }, { label: ylabel, size: 70 }],
+    axes: [evaluationsAxis(card || container), { label: fittedLabel(container, ylabel, 220), labelFont: AXIS_LABEL_FONT, size: 70 }],
     series: [{ label: "evaluations" }, { label: ylabel, stroke: "#0b57a4", width: 2, points: { show: false } }],
     legend: { show: false },
     cursor: { drag: { x: false, y: false } },
@@ -82,7 +132,6 @@ function makeChart(container, ylabel, budget, card) {
   const chart = new uPlot(opts, [[], []], container);
   chart.ylabel = ylabel;
   chart.budget = budget;
-  container.dataset.ylabel = ylabel;  // uPlot draws axis labels on its canvas: said here too
   return chart;
 }
 
@@ -274,7 +323,7 @@ function drawCompare() {
     state.compareChart = new uPlot({
       width: widthOf(holder, 1000), height: 300,
       scales: { x: { time: false, distr: 3, range: budgetRange(budget) }, y: { distr: 3 } },
-      axes: [{ label: "evaluations", size: 40 }, { label: names.size === 1 ? [...names][0] : "best cost (different costs!)", size: 70 }],
+      axes: [evaluationsAxis(holder), { label: fittedLabel(holder, names.size === 1 ? [...names][0] : "best cost (different costs!)", 300), labelFont: AXIS_LABEL_FONT, size: 70 }],
       series, legend: { show: true, live: false },
       cursor: { drag: { x: false, y: false } },
       hooks: xmaxHook(holder),
