@@ -104,6 +104,16 @@ const pagmo_plugin::Api& pagmo_plugin_api(const std::string& user) {
         const char* e = dlerror();
         throw fail(e ? e : "dlopen failed");
     }
+    // A refused file is closed again: the dynamic loader would otherwise hand the same object
+    // back for that path, and a long-running process (tuner serve) would go on refusing a
+    // plug-in that has since been put right.
+    struct CloseUnlessKept {
+        void* handle;
+        bool keep = false;
+        ~CloseUnlessKept() {
+            if (!keep) dlclose(handle);
+        }
+    } guard{handle};
     dlerror();
     void* entry = dlsym(handle, pagmo_plugin::kEntryName);
     if (!entry) {
@@ -122,6 +132,7 @@ const pagmo_plugin::Api& pagmo_plugin_api(const std::string& user) {
             fmt::format("made by another build ({}; this program: {}): reinstall both "
                         "from one build",
                         api->build_id ? api->build_id : "none", TUNER_PLUGIN_BUILD_ID));
+    guard.keep = true;
     loaded = api;
     loaded_path = path;
     return *loaded;

@@ -9,7 +9,8 @@
 //      lib/pendulum-tuner/python/);
 //   4. the build tree's lib/pendulum-tuner/, then the install prefix's, as configured.
 // The first that exists is loaded (dlopen, once per process, never unloaded) and must come from
-// the same build (kAbi and the build id).
+// the same build (kAbi and the build id). A refused file is closed again, so a later use tries
+// the file anew (a server need not restart once its plug-in is put right).
 #include <stdexcept>
 #include <string>
 #include <vector>

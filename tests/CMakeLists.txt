@@ -66,7 +66,8 @@ if(E2E_TEST_SOURCES)
   add_library(fake_pagmo_plugin MODULE fake_pagmo_plugin.cpp)
   target_include_directories(fake_pagmo_plugin PRIVATE ${PROJECT_SOURCE_DIR})
   set_target_properties(fake_pagmo_plugin PROPERTIES PREFIX "")
-  target_compile_definitions(e2e_tests PRIVATE TUNER_FAKE_PLUGIN="$<TARGET_FILE:fake_pagmo_plugin>")
+  target_compile_definitions(e2e_tests PRIVATE TUNER_FAKE_PLUGIN="$<TARGET_FILE:fake_pagmo_plugin>"
+                             TUNER_REAL_PLUGIN="$<TARGET_FILE:tuner_pagmo>")
   add_dependencies(e2e_tests fake_pagmo_plugin)
   # The service's tests (e2e_serve*.cpp) talk HTTP (cpp-httplib) and read the job store (SQLite).
   find_package(SQLite3 REQUIRED)

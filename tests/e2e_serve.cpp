@@ -320,6 +320,31 @@ TEST(Serve, APagmoJobWithoutThePlugInIs501NamingAlgoAndTheServerGoesOn) {
     EXPECT_EQ(c.wait_job(ok.json()["id"].get<std::int64_t>()).value("status", ""), "done");
 }
 
+// A server whose plug-in is of another build refuses pagmo jobs (501, naming why); once the file
+// is replaced by this build's plug-in, the next pagmo job runs, without a restart (the refused
+// file was closed again: the dynamic loader would otherwise hand back the refused object).
+TEST(Serve, APlugInPutRightWhileTheServerRunsIsLoadedByTheNextJob) {
+    TempDir tmp;
+    const std::string plugin = tmp.path("tuner_pagmo.so");
+    std::filesystem::copy_file(TUNER_FAKE_PLUGIN, plugin);
+    const e2e::ScopedEnv foreign("TUNER_PAGMO_PLUGIN", plugin);
+    Server server(tmp.dir, {"--db", tmp.path("jobs.db")});
+    Client c(server.port());
+    const std::string job = R"({"controller":"smc","algo":"pagmo:cmaes","max_evals":60})";
+    const auto refused = c.post("/v1/jobs", job);
+    ASSERT_EQ(refused.status, 501) << refused.body;
+    EXPECT_NE(refused.json()["error"].get<std::string>().find("made by another build"),
+              std::string::npos)
+        << refused.body;
+    // Replaced as an install does: a new file renamed over the old one.
+    std::filesystem::copy_file(TUNER_REAL_PLUGIN, tmp.path("tuner_pagmo.so.new"));
+    std::filesystem::rename(tmp.path("tuner_pagmo.so.new"), plugin);
+    const auto ok = c.post("/v1/jobs", job);
+    ASSERT_EQ(ok.status, 201) << ok.body;
+    const json done = c.wait_job(ok.json()["id"].get<std::int64_t>());
+    EXPECT_EQ(done.value("status", ""), "done") << done.dump();
+}
+
 TEST(Serve, BearerTokenIsRequiredWithTokenFile) {
     TempDir tmp;
     { std::ofstream(tmp.path("token")) << "s3cret-token\n"; }
