@@ -87,7 +87,7 @@ TEST(BestKnown, EveryShippedSuiteLoadsFromAnyFolderAndTheHardwareSuitesUseTheFix
     std::filesystem::current_path(cwd);
     ASSERT_EQ(hw.problems.size(), 2u);
     for (const auto& p : hw.problems) EXPECT_TRUE(p.best_known.has_value()) << p.id;
-    ASSERT_EQ(own.problems.size(), 4u);
+    ASSERT_EQ(own.problems.size(), 10u);
     EXPECT_EQ(own.problems[0].scenario_path, suites + "/scenarios/hw-sine-tracking.json");
 }
 
