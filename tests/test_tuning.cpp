@@ -233,6 +233,43 @@ TEST(Tuning, TheFragilityVerdictComparesAgainstTheThreshold) {
     EXPECT_TRUE(strict->double_dt_possible);  // N = 5000 (paper-nominal: 5 s at 1 ms)
 }
 
+// A cost found in a narrow dip (hardware-robust/stsmc's best known point, data/best_known.json):
+// checked here with simulate's own evaluation at gains moved by 1e-6 (relative) in four sign
+// patterns of this test's choosing, every one of them over 1 % dearer. The sensitivity check
+// must say so, whatever its verdict; the paper's STSMC gains on paper-nominal, whose neighbours
+// at 1e-6 differ by far less, must not be called a dip.
+TEST(Tuning, ANarrowDipIsSaidWhateverTheVerdict) {
+    const auto kind = controller_kind("stsmc");
+    const auto dear_neighbours = [&](const Scenario& s, const std::vector<double>& g) {
+        const double base = *evaluate_scenario(s, kind, g).cost;
+        double cheapest = HUGE_VAL;
+        for (const auto& sign : std::vector<std::vector<double>>{
+                 {1, 1, 1}, {-1, -1, -1}, {1, -1, 1}, {-1, 1, -1}}) {
+            auto moved = g;
+            for (std::size_t i = 0; i < g.size(); ++i) moved[i] *= 1 + 1e-6 * sign[i];
+            cheapest = std::min(cheapest, *evaluate_scenario(s, kind, moved).cost);
+        }
+        return cheapest / base - 1;
+    };
+    const Scenario rig =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json");
+    const std::vector<double> dip = {19.999892547970788, 23.43053739449087, 0.5134953664282119};
+    ASSERT_GT(dear_neighbours(rig, dip), 0.01);  // the premise, checked without the code under test
+    const auto at_dip = cost_sensitivity(rig, kind, dip);
+    ASSERT_TRUE(at_dip.has_value());
+    EXPECT_TRUE(at_dip->narrow_dip);
+    EXPECT_NE(at_dip->verdict.find("narrow dip"), std::string::npos) << at_dip->verdict;
+
+    const Scenario paper =
+        load_scenario(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/paper-nominal.json");
+    const auto gains = controller_info(kind).paper_gains;
+    ASSERT_LT(std::abs(dear_neighbours(paper, gains)), 1e-4);
+    const auto smooth = cost_sensitivity(paper, kind, gains);
+    ASSERT_TRUE(smooth.has_value());
+    EXPECT_FALSE(smooth->narrow_dip);
+    EXPECT_EQ(smooth->verdict.find("narrow dip"), std::string::npos) << smooth->verdict;
+}
+
 // The cost in words that the dashboard's axes and the service's /v1/scenarios show, written
 // here by hand from the scenario files' "cost", "plant_variants" and "aggregate".
 TEST(CostExpression, NamesTheTermsTheWeightsAndTheAggregate) {

@@ -311,6 +311,8 @@ std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, Controller
     const bool gains_fragile = at_1e3 && !(at_1e3->worst_rel && *at_1e3->worst_rel <= threshold);
     const bool dt_fragile = !(s.half_dt_rel && *s.half_dt_rel <= threshold);
     s.fragile = gains_fragile || dt_fragile;
+    const FragilityPoint* smallest = s.fragility.empty() ? nullptr : &s.fragility.front();
+    s.narrow_dip = smallest && !(smallest->median_rel && *smallest->median_rel <= kNarrowDip);
     const std::string worst = at_1e3 ? percent(at_1e3->worst_rel) : std::string("?");
     if (s.fragile)
         s.verdict = fmt::format(
@@ -326,6 +328,11 @@ std::optional<Sensitivity> cost_sensitivity(const Scenario& scenario, Controller
             "robust: the cost moves by at most {} under 1e-3 gain perturbations and by {} at "
             "dt/2 (threshold {:g} %)",
             worst, percent(s.half_dt_rel), 100 * threshold);
+    if (s.narrow_dip)
+        s.verdict += fmt::format(
+            "; but the cost found is a narrow dip: 1e-6 gain perturbations already move it by a "
+            "median of {}, so gains set on a rig will not reproduce it that closely",
+            percent(smallest->median_rel));
     return s;
 }
 
@@ -375,8 +382,8 @@ std::string sensitivity_text(const Sensitivity& s) {
                                : std::string(", diverges at 2*dt\n");
     if (s.gain_nudge_rel > 1e-6)
         out +=
-            "            (on a rounding-sensitive ridge: docs/model.md §9.3; the optimum is "
-            "fragile)\n";
+            "            (on a rounding-sensitive ridge: docs/model.md §9.3; changes of the "
+            "gains at rounding level move the cost)\n";
     if (!s.fragility.empty()) {
         out += fmt::format(
             "fragility   |dcost|/cost under gain perturbations ({} seeded sign "
@@ -393,7 +400,13 @@ std::string sensitivity_text(const Sensitivity& s) {
         for (const auto& p : s.fragility) out += cell(p.worst_rel);
         out += "\n";
     }
-    if (!s.verdict.empty()) out += fmt::format("verdict     {}\n", s.verdict);
+    if (!s.verdict.empty()) {
+        // The narrow-dip remark on a line of its own.
+        const auto but = s.verdict.find("; but ");
+        out += fmt::format("verdict     {}\n", s.verdict.substr(0, but));
+        if (but != std::string::npos)
+            out += fmt::format("            {}\n", s.verdict.substr(but + 2));
+    }
     return out;
 }
 
@@ -411,6 +424,7 @@ nlohmann::ordered_json sensitivity_json(const Sensitivity& s) {
     j["fragility"] = f;
     j["threshold"] = s.threshold;
     j["fragile"] = s.fragile;
+    j["narrow_dip"] = s.narrow_dip;
     j["verdict"] = s.verdict;
     return j;
 }

@@ -49,12 +49,16 @@ struct Sensitivity {
     std::vector<FragilityPoint> fragility;  // kFragilitySizes, in order
     double threshold = 0.05;
     bool fragile = false;  // worst at 1e-3, or dt/2, moves the cost by more than threshold
-    std::string verdict;   // one line saying so
+    // The median change at the smallest size (1e-6) is above kNarrowDip: the cost found is a
+    // narrow dip that no rig's gains are exact enough to reproduce (said in the verdict).
+    bool narrow_dip = false;
+    std::string verdict;  // one line saying so
 };
 
 inline constexpr double kFragilitySizes[] = {1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1};
 inline constexpr int kFragilityDirections = 8;
 inline constexpr double kFragilityThreshold = 0.05;
+inline constexpr double kNarrowDip = 0.01;
 
 // The fragility curve of `gains` on `engine`: for each size, kFragilityDirections sign vectors
 // s ∈ {−1, +1}^n (drawn once from opt::Rng(seed), the same for every size), the costs of the
