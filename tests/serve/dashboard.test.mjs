@@ -167,6 +167,18 @@ async function main() {
   check(xticks.at(-1) === 6000 && xticks.includes(1000) && xticks.every((v, i) => i === 0 || v > xticks[i - 1]),
         `job ${first}'s x axis labels its budget, 6000, at its end, after 1000 (ticks ${xticks.join(", ")})`);
 
+  // Under the metrics, what tuner prints after them: the gains on a bound and the verdict, as the
+  // job's result has them.
+  await page.waitForFunction((sel) => document.querySelectorAll(`${sel} .notes p`).length >= 1, card(first), { timeout: 30_000 });
+  const notes = await page.evaluate((sel) => Object.fromEntries([...document.querySelectorAll(`${sel} .notes p`)]
+    .map((p) => [p.dataset.note, { text: p.textContent, warn: p.classList.contains("warn") }])), card(first));
+  check(api.result.at_bound.length > 0 && notes.at_bound && api.result.at_bound.every((b) => notes.at_bound.text.includes(b)),
+        `job ${first} names its gains on a bound (${notes.at_bound && notes.at_bound.text})`);
+  const verdict = api.result.sensitivity.verdict;
+  check(notes.verdict && notes.verdict.text === `verdict: ${verdict}` &&
+        notes.verdict.warn === (api.result.sensitivity.fragile || api.result.sensitivity.narrow_dip),
+        `job ${first} shows the sensitivity verdict, in red only when fragile or a narrow dip ("${notes.verdict && notes.verdict.text}")`);
+
   // 3. Cancel the other with its button once its curve has points.
   await page.waitForFunction((sel) => {
     const el = document.querySelector(sel);

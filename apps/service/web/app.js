@@ -159,7 +159,7 @@ function cardFor(job) {
     <div class="gains"></div>
     <div class="result" hidden>
       <div class="response"><div class="response-title sub"></div><div class="response-chart"></div></div>
-      <table class="metrics"></table>
+      <div class="numbers"><table class="metrics"></table><div class="notes"></div></div>
     </div>`;
   $(".compare-box", el).addEventListener("change", (ev) => {
     if (ev.target.checked) state.compare.add(job.id); else state.compare.delete(job.id);
@@ -274,6 +274,7 @@ async function loadResponse(id, card) {
     `<tr><th>cost</th><td>${num(r.cost, 6)}</td><td class="sub">${r.cost_name}</td></tr>` +
     METRICS.map(([k, label, unit, d]) => `<tr data-metric="${k}"><th>${label}</th><td>${num(m[k], d)}</td><td class="sub">${unit}</td></tr>`).join("");
   card.el.dataset.response = String(r.t.length);
+  showNotes(id, card);
   // An inline scenario's cost is named now: its curve's axis says so.
   const label = costLabel(card.job, r.cost_name);
   if (label !== card.chart.ylabel) {
@@ -281,6 +282,28 @@ async function loadResponse(id, card) {
     card.chart = makeChart($(".chart", card.el), label, card.chart.budget, card.el);
     draw(id);
   }
+}
+
+// Under a finished job's metrics, what tuner prints after them: the gains the box stopped, and
+// the sensitivity check's verdict (FRAGILE, or a cost found in a narrow dip, in red), from the
+// job's result (GET /v1/jobs/ID; an interrupted or cancelled job has no sensitivity check).
+async function showNotes(id, card) {
+  let job;
+  try { job = await api(`/v1/jobs/${id}`); } catch (e) { return; }
+  const res = job.result || {};
+  const notes = $(".notes", card.el);
+  notes.innerHTML = "";
+  const add = (text, warn, kind) => {
+    const p = document.createElement("p");
+    p.textContent = text;
+    p.dataset.note = kind;
+    if (warn) p.className = "warn";
+    notes.appendChild(p);
+  };
+  if (Array.isArray(res.at_bound) && res.at_bound.length)
+    add(`at bound: ${res.at_bound.join(", ")}: the box stopped the search there; a wider box may do better`, false, "at_bound");
+  const s = res.sensitivity;
+  if (s && s.verdict) add(`verdict: ${s.verdict}`, s.fragile || s.narrow_dip, "verdict");
 }
 
 // Every ticked job's best cost against evaluations on one chart; each curve is a step function,
