@@ -243,8 +243,8 @@ TEST(Tuning, ANarrowDipIsSaidWhateverTheVerdict) {
     const auto dear_neighbours = [&](const Scenario& s, const std::vector<double>& g) {
         const double base = *evaluate_scenario(s, kind, g).cost;
         double cheapest = HUGE_VAL;
-        for (const auto& sign : std::vector<std::vector<double>>{
-                 {1, 1, 1}, {-1, -1, -1}, {1, -1, 1}, {-1, 1, -1}}) {
+        for (const auto& sign :
+             std::vector<std::vector<double>>{{1, 1, 1}, {-1, -1, -1}, {1, -1, 1}, {-1, 1, -1}}) {
             auto moved = g;
             for (std::size_t i = 0; i < g.size(); ++i) moved[i] *= 1 + 1e-6 * sign[i];
             cheapest = std::min(cheapest, *evaluate_scenario(s, kind, moved).cost);
