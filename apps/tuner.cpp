@@ -121,6 +121,12 @@ std::string human_summary(const TuneRequest& req, const TuneOutcome& out,
             *out.best.cost);
     else
         s += fmt::format("best cost   {:.10g}\n", *out.best.cost);
+    if (const auto nominal = nominal_plant_cost(req.scenario, out))
+        s += fmt::format(
+            "nominal     {:.10g} on the nominal plant, which the cost leaves out (the {} of its "
+            "{} plant variants); `tuner check` samples the plants between them\n",
+            *nominal, req.scenario.aggregate == Aggregate::mean ? "mean" : "worst",
+            req.scenario.plant_variants.size());
     // Work saved, both still counted as evaluations: repeated points answered from their first
     // evaluation (docs/optimisation.md §9a), and early stop (§9): evaluations that ended before
     // their last sample because they could no longer beat their threshold.

@@ -1027,6 +1027,50 @@ TEST(CliTuner, JsonNamesTheBoxAndTheGainsOnItsBounds) {
         }
 }
 
+// A scenario whose cost averages plant variants leaves the nominal plant out: tuner shows the
+// best gains' cost there too. Checked against simulate on the same scenario without its
+// variants (then the nominal plant is all it simulates). A scenario without variants has no such
+// line, and null in --json.
+TEST(CliTuner, TheNominalPlantsCostIsShownWhenTheCostLeavesItOut) {
+    const Tmp t;
+    const std::vector<std::string> run = {"--algo",      "pso",        "--controller",
+                                          "stsmc",       "--scenario", "hardware-robust",
+                                          "--max-evals", "300"};
+    auto with_json = run;
+    with_json.push_back("--json");
+    const auto r = e2e::run("tuner", with_json);
+    ASSERT_EQ(r.exit_code, 0) << describe(r);
+    const Json j = parse_json(r.out);
+    ASSERT_TRUE(j["nominal_cost"].is_number()) << r.out;
+    Json scenario = Json::parse(
+        e2e::read_file(std::string(TUNER_SOURCE_DIR) + "/data/scenarios/hardware-robust.json"));
+    scenario.erase("plant_variants");
+    scenario.erase("aggregate");
+    const std::string nominal_only = t.path("nominal-only.json");
+    e2e::write_file(nominal_only, scenario.dump());
+    std::string gains;
+    for (const auto& g : j["best_gains"])
+        gains += (gains.empty() ? "" : ",") + fmt::format("{:.17g}", g.get<double>());
+    const auto sim = e2e::run("simulate", {"--controller", "stsmc", "--gains", gains, "--scenario",
+                                           nominal_only, "--json"});
+    ASSERT_EQ(sim.exit_code, 0) << describe(sim);
+    EXPECT_EQ(parse_json(sim.out)["cost"].get<double>(), j["nominal_cost"].get<double>());
+
+    const auto text = e2e::run("tuner", run);
+    ASSERT_EQ(text.exit_code, 0) << describe(text);
+    EXPECT_NE(
+        text.out.find("nominal     " + fmt::format("{:.10g}", j["nominal_cost"].get<double>()) +
+                      " on the nominal plant, which the cost leaves out (the mean of its 8 "
+                      "plant variants)"),
+        std::string::npos)
+        << text.out;
+
+    const auto plain = e2e::run(
+        "tuner", {"--algo", "pso", "--controller", "stsmc", "--max-evals", "60", "--json"});
+    ASSERT_EQ(plain.exit_code, 0) << describe(plain);
+    EXPECT_TRUE(parse_json(plain.out)["nominal_cost"].is_null()) << plain.out;
+}
+
 TEST(CliTuner, TextShowsTheBoxAndSuggestsWideningABoundTheGainsHit) {
     const auto r = e2e::run("tuner", {"--algo", "nlopt:LN_BOBYQA", "--controller", "stsmc",
                                       "--max-evals", "400", "--bounds", "c=1:10"});

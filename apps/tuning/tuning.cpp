@@ -517,6 +517,14 @@ std::string widened_bounds(const std::vector<std::string>& names, const std::vec
     return fmt::format("{}", fmt::join(items, ","));
 }
 
+std::optional<double> nominal_plant_cost(const Scenario& scenario, const TuneOutcome& outcome) {
+    if (scenario.plant_variants.empty() || !outcome.best.metrics) return std::nullopt;
+    for (const auto& f : scenario.plant_variants)
+        if (f.m == 1 && f.d == 1 && f.J == 1 && f.g == 1 && f.C == 1 && f.km == 1)
+            return std::nullopt;
+    return weighted_cost(scenario, *outcome.best.metrics);
+}
+
 nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOutcome& outcome,
                                         const std::optional<std::string>& history_path) {
     const auto& r = outcome.result;
@@ -552,6 +560,9 @@ nlohmann::ordered_json tune_result_json(const TuneRequest& request, const TuneOu
     j["at_bound"] = gains_at_bound(r.names, r.best_x, box);
     j["metrics"] = outcome.best.metrics ? metrics_json(*outcome.best.metrics)
                                         : nlohmann::ordered_json(nullptr);
+    const auto nominal = nominal_plant_cost(request.scenario, outcome);
+    j["nominal_cost"] =
+        nominal ? nlohmann::ordered_json(*nominal) : nlohmann::ordered_json(nullptr);
     // The scenario's limits on every simulated plant (docs/scenarios.md §2); null without limits.
     j["feasible"] = request.scenario.limits.empty() || r.best_x.empty()
                         ? nlohmann::ordered_json(nullptr)

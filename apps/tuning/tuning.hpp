@@ -81,6 +81,11 @@ struct TuneOutcome {
 std::string limits_text(const std::vector<LimitCheck>& checks, const Scenario& scenario);
 nlohmann::ordered_json limits_json(const std::vector<LimitCheck>& checks);
 
+// The best gains' cost on the scenario's nominal plant (its weights, limits' penalty included),
+// when the scenario's cost leaves that plant out: it simulates plant variants and none of them
+// is the nominal plant (every factor 1). Null otherwise, or when the nominal plant diverged.
+std::optional<double> nominal_plant_cost(const Scenario& scenario, const TuneOutcome& outcome);
+
 // A tuning request's fields (apps/common/job_fields.hpp) as text and numbers, before validation.
 // Filled from the command line by `tuner` and from a request's body by the service, so both reject
 // a bad request with the same message.
