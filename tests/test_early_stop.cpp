@@ -252,6 +252,25 @@ TEST(EarlyStopPso, SameStopOnTargetPartialBatchAndContinuous) {
     EXPECT_GT(abandoned, 0u);
 }
 
+namespace {
+
+// Thresholds for the rows of `gains` from their exact costs (an engine without early stop on
+// `threads`): cost_i · (lo + span · k_i / n), k_i = 7i mod n, so that the factors spread over
+// [lo, lo + span) in an order unrelated to i.
+std::vector<double> spread_thresholds(const Scenario& s, ControllerKind kind, int threads,
+                                      const std::vector<double>& gains, double lo, double span) {
+    const std::size_t n = gains.size() / controller_info(kind).dimension();
+    CostEngine exact(s, kind, threads);
+    exact.set_early_stop(false);
+    std::vector<double> c(n);
+    exact.evaluate(gains, c);
+    std::vector<double> thr(n);
+    for (std::size_t i = 0; i < n; ++i) thr[i] = c[i] * (lo + span * ((i * 7) % n) / n);
+    return thr;
+}
+
+}  // namespace
+
 // The engine groups the vectors of a batch with thresholds by where each ended in the previous
 // one (CostEngine::plant_jobs): a batch evaluated after another (so in a new order) gives the
 // same bits, abandoned set and particle-steps as the same batch on a fresh engine (no previous
@@ -264,14 +283,9 @@ TEST(EarlyStop, RegroupingByThePreviousBatchChangesNoResult) {
             const ControllerKind kind = controller_kind("astsmc");
             const std::size_t n = 30;
             const auto first = random_gains(kind, n, 5), second = random_gains(kind, n, 6);
-            CostEngine exact(s, kind, threads);
-            exact.set_early_stop(false);
-            std::vector<double> c(n);
-            exact.evaluate(second, c);
             // Thresholds that abandon some vectors early and some late: the exact costs scaled
             // by factors from 0.05 to 1.5 (some never abandoned).
-            std::vector<double> thr(n);
-            for (std::size_t i = 0; i < n; ++i) thr[i] = c[i] * (0.05 + 1.45 * ((i * 7) % n) / n);
+            const auto thr = spread_thresholds(s, kind, threads, second, 0.05, 1.45);
 
             CostEngine fresh(s, kind, threads);
             std::vector<double> f_fresh(n);
@@ -526,12 +540,7 @@ TEST(EarlyStopMerging, TheEngineGivesTheSameBatchesWithAndWithout) {
             const ControllerKind kind = controller_kind("astsmc");
             const std::size_t n = 30;
             const auto first = random_gains(kind, n, 8), second = random_gains(kind, n, 9);
-            CostEngine exact(s, kind, threads);
-            exact.set_early_stop(false);
-            std::vector<double> c(n);
-            exact.evaluate(first, c);
-            std::vector<double> thr(n);
-            for (std::size_t i = 0; i < n; ++i) thr[i] = c[i] * (0.1 + 1.2 * ((i * 7) % n) / n);
+            const auto thr = spread_thresholds(s, kind, threads, first, 0.1, 1.2);
             std::vector<double> f[2][2];
             std::uint64_t steps[2], abandoned[2];
             for (int merge = 0; merge < 2; ++merge) {
